@@ -1,0 +1,87 @@
+"""Per-step diagnostics (NUMERICS.md §8): energies, dissipation, invariants, mesh quality, speed."""
+from __future__ import annotations
+
+import numpy as np
+import ngsolve as ngs
+
+from ..timestepping.ale import ALEStepper
+
+__all__ = ["DIAGNOSTIC_COLUMNS", "evaluate", "mesh_quality", "max_norm"]
+
+DIAG_ORDER = 8  # quadrature degree for diagnostics (NUMERICS.md §6)
+
+DIAGNOSTIC_COLUMNS = ["U_H", "E_pot", "E_kin", "E_total", "dissipation", "area", "volume",
+                      "min_angle_deg", "max_speed", "inverted_elements"]
+
+# element points used for max-norms: corners, edge midpoints, centroid (fields are P2: never read DOFs)
+_PTS = [(0, 0), (1, 0), (0, 1), (0.5, 0), (0.5, 0.5), (0, 0.5), (1 / 3, 1 / 3)]
+
+
+def max_norm(surface, cf) -> float:
+    """max over corners, edge midpoints and centroids of |cf| (a scalar or vector CoefficientFunction)."""
+    ir = ngs.IntegrationRule(_PTS, [0.0] * len(_PTS))
+    pts = surface.mesh.MapToAllElements({ngs.ET.TRIG: ir}, ngs.BND)
+    vals = np.asarray(cf(pts)).reshape(len(pts), -1)
+    return float(np.max(np.linalg.norm(vals, axis=1)))
+
+
+def mesh_quality(surface, corners=None) -> tuple[float, int]:
+    """(smallest interior angle in degrees of the corner triangles, number of inverted elements).
+
+    An element counts as inverted when its corner-triangle normal opposes the mean normal at its corners
+    (the averaged normals of the neighbouring elements): it has folded over.
+    """
+    P = surface.vertex_positions() if corners is None else corners
+    e1, e2, e3 = P[:, 1] - P[:, 0], P[:, 2] - P[:, 1], P[:, 0] - P[:, 2]
+
+    def ang(u, v):
+        c = np.einsum("ij,ij->i", u, v) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1) + 1e-300)
+        return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+    angles = np.stack([ang(e1, -e3), ang(e2, -e1), ang(e3, -e2)], axis=1)
+    nflat = np.cross(e1, -e3)
+    vidx = _vertex_index(surface)
+    vn = np.zeros((surface.mesh.nv, 3))
+    for k in range(3):
+        np.add.at(vn, vidx[:, k], nflat)
+    avg = vn[vidx].sum(axis=1)
+    inverted = int(np.sum(np.einsum("ij,ij->i", nflat, avg) <= 0))
+    return float(angles.min()), inverted
+
+
+def _vertex_index(surface):
+    cache = surface.meta.setdefault("_vertex_index", None)
+    if cache is None:
+        cache = np.array([[v.nr for v in el.vertices] for el in surface.mesh.Elements(ngs.BND)], dtype=int)
+        surface.meta["_vertex_index"] = cache
+    return cache
+
+
+def evaluate(stepper: ALEStepper) -> dict[str, float]:
+    """Diagnostics on the current surface Γ_h^n with the FE fields (V^n, H^n).
+
+    U_H = ∫ κ/2 H² (the paper's plotted quantity, κ of the model); E_pot = Σ of the model's energy
+    densities; E_kin = ∫ ρ/2 |V|²; dissipation = D^n of the last step (computed on Γ_h^{n-1}).
+    """
+    s, m = stepper.surface, stepper.model
+    f = stepper.fields(stepper.Vn, stepper.Hn)
+    integ = lambda cf: float(s.integrate(cf, DIAG_ORDER))  # noqa: E731
+    U_H = integ(0.5 * m.params.kappa * stepper.Hn ** 2)
+    parts = {k: integ(v) for k, v in m.energy_densities(f).items()}
+    E_pot = sum(parts.values())
+    E_kin = integ(0.5 * m.rho * ngs.InnerProduct(stepper.Vn, stepper.Vn))
+    min_angle, inverted = mesh_quality(s)
+    out = {
+        "U_H": U_H,
+        "E_pot": E_pot,
+        "E_kin": E_kin,
+        "E_total": E_pot + E_kin,
+        "dissipation": float(getattr(stepper, "dissipation", 0.0)),
+        "area": s.area(DIAG_ORDER),
+        "volume": s.volume(DIAG_ORDER),
+        "min_angle_deg": min_angle,
+        "max_speed": max_norm(s, stepper.Vn),
+        "inverted_elements": inverted,
+    }
+    out.update({f"E_{k}": v for k, v in parts.items() if len(parts) > 1})
+    return out

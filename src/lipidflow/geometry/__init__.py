@@ -1,0 +1,1 @@
+"""Surfaces: construction, harmonics, mesh files."""

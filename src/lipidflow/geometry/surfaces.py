@@ -1,0 +1,152 @@
+"""Closed isoparametric P2 surfaces moved by a displacement field (ALE): sphere, ellipsoid, file."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import ngsolve as ngs
+
+from .harmonics import real_harmonic_cf
+
+__all__ = ["Surface", "Perturbation", "sphere", "ellipsoid", "from_file", "unit_sphere_mesh"]
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """Radial perturbation ``amplitude * Y_lm(x̂)`` (real orthonormal harmonic)."""
+
+    l: int
+    m: int
+    amplitude: float
+
+
+@dataclass
+class Surface:
+    """A closed surface Γ_h: the reference mesh plus a total P2 displacement (``mesh.SetDeformation``).
+
+    Attributes
+    ----------
+    mesh : ngsolve.Mesh
+        Pure surface mesh (only boundary elements).
+    displacement : ngsolve.GridFunction
+        Total displacement X − X_ref in ``VectorH1(order=2)``; it is the mesh's active deformation,
+        so every integral, ``x, y, z`` and ``specialcf`` are on the current surface.
+    orientation : float
+        +1 or −1, so that ``orientation * specialcf.normal(3)`` is the outward normal ν.
+    """
+
+    mesh: ngs.Mesh
+    displacement: ngs.GridFunction
+    orientation: float = 1.0
+    name: str = "surface"
+    meta: dict = field(default_factory=dict)
+
+    # --- geometry of the current surface (elementwise CoefficientFunctions) ---
+    @property
+    def normal(self) -> ngs.CoefficientFunction:
+        """Outward unit normal ν_h."""
+        return self.orientation * ngs.specialcf.normal(3)
+
+    @property
+    def projection(self) -> ngs.CoefficientFunction:
+        """Tangential projection P = I − ν⊗ν."""
+        nu = self.normal
+        return ngs.Id(3) - ngs.OuterProduct(nu, nu)
+
+    @property
+    def shape_operator(self) -> ngs.CoefficientFunction:
+        """II = −∇_C ν (NUMERICS.md §0; NGSolve's Weingarten(3) is +∇ν for its normal)."""
+        return -self.orientation * ngs.specialcf.Weingarten(3)
+
+    @property
+    def position(self) -> ngs.CoefficientFunction:
+        """X on the current surface (``x, y, z`` are deformed coordinates once a deformation is set)."""
+        return ngs.CF((ngs.x, ngs.y, ngs.z))
+
+    def ds(self, order: int) -> ngs.comp.DifferentialSymbol:
+        """Surface measure with an explicit quadrature order (NUMERICS.md §14)."""
+        return ngs.ds(intrules={ngs.ET.TRIG: ngs.IntegrationRule(ngs.ET.TRIG, order)})
+
+    def integrate(self, cf, order: int = 8):
+        """∫_Γ cf dS with a fixed quadrature order."""
+        return ngs.Integrate(cf, self.mesh, ngs.BND, order=order)
+
+    def area(self, order: int = 8) -> float:
+        return float(self.integrate(ngs.CF(1.0), order))
+
+    def volume(self, order: int = 8) -> float:
+        """Enclosed volume ⅓∫ X·ν dS."""
+        return float(self.integrate(ngs.InnerProduct(self.position, self.normal), order)) / 3.0
+
+    def move(self, d: ngs.BaseVector) -> None:
+        """X ← X + d (nodewise, on the DOF vector; NUMERICS.md §7). Never ``Set`` into the active field."""
+        self.mesh.UnsetDeformation()
+        self.displacement.vec.data += d
+        self.mesh.SetDeformation(self.displacement)
+
+    def vertex_positions(self):
+        """Deformed positions of the element corners, shape (n_elements, 3, 3)."""
+        import numpy as np
+
+        ir = ngs.IntegrationRule([(0, 0), (1, 0), (0, 1)], [0, 0, 0])
+        pts = self.mesh.MapToAllElements({ngs.ET.TRIG: ir}, ngs.BND)
+        return np.asarray(self.position(pts)).reshape(-1, 3, 3)
+
+
+def unit_sphere_mesh(maxh: float) -> ngs.Mesh:
+    """Netgen surface mesh of the unit sphere, curved to P2 (``mesh.Curve(2)``)."""
+    from netgen.meshing import MeshingStep
+    from netgen.occ import OCCGeometry, Pnt, Sphere
+
+    geo = OCCGeometry(Sphere(Pnt(0, 0, 0), 1.0))
+    mesh = ngs.Mesh(geo.GenerateMesh(maxh=maxh, perfstepsend=MeshingStep.MESHSURFACE))
+    mesh.Curve(2)
+    return mesh
+
+
+def _attach(mesh: ngs.Mesh, target: ngs.CoefficientFunction | None, name: str, meta: dict) -> Surface:
+    """Create the displacement field; interpolate ``target − x_ref`` (reference coordinates: no deformation)."""
+    mesh.UnsetDeformation()
+    fes = ngs.VectorH1(mesh, order=2)
+    disp = ngs.GridFunction(fes, "displacement")
+    if target is not None:
+        disp.Set(target - ngs.CF((ngs.x, ngs.y, ngs.z)), definedon=mesh.Boundaries(".*"))
+    mesh.SetDeformation(disp)
+    surf = Surface(mesh, disp, 1.0, name, meta)
+    if surf.volume(order=6) < 0:  # orientation check ∫X·ν > 0 (NUMERICS.md §5)
+        surf.orientation = -1.0
+    return surf
+
+
+def _radial_map(axes: Sequence[float], perturbation: Sequence[Perturbation]):
+    xref = ngs.CF((ngs.x, ngs.y, ngs.z))
+    xhat = xref / ngs.Norm(xref)
+    target = ngs.CF(tuple(float(a) * xhat[i] for i, a in enumerate(axes)))
+    for p in perturbation:
+        target = target + p.amplitude * real_harmonic_cf(p.l, p.m, xhat) * xhat
+    return target
+
+
+def sphere(radius: float = 1.0, maxh: float = 0.15, perturbation: Sequence[Perturbation] = ()) -> Surface:
+    """Sphere r = R + Σ A_lm Y_lm(x̂) (real orthonormal Y_lm; paper Sec. "Numerical realization", I7).
+
+    ``maxh`` is the target mesh size on the sphere of radius R.
+    """
+    mesh = unit_sphere_mesh(maxh / radius)
+    target = _radial_map((radius,) * 3, perturbation)
+    return _attach(mesh, target, "sphere", {"radius": radius, "maxh": maxh})
+
+
+def ellipsoid(axes: Sequence[float], maxh: float = 0.15, perturbation: Sequence[Perturbation] = ()) -> Surface:
+    """Ellipsoid with semi-axes (a, b, c): x̂ ↦ (a x̂₁, b x̂₂, c x̂₃) + Σ A Y(x̂) x̂ of a unit-sphere mesh."""
+    mesh = unit_sphere_mesh(maxh / max(axes))
+    return _attach(mesh, _radial_map(axes, perturbation), "ellipsoid", {"axes": list(axes), "maxh": maxh})
+
+
+def from_file(path: str | Path) -> Surface:
+    """Closed triangulated surface read with meshio (checked closed, manifold, orientable); flat P1 geometry."""
+    from .meshfile import mesh_from_file
+
+    mesh = mesh_from_file(path)
+    return _attach(mesh, None, "file", {"path": str(path)})

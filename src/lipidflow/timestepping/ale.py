@@ -143,13 +143,23 @@ class ALEStepper:
     def dt(self) -> float:
         return self.tau.Get()
 
-    def initialize(self, velocity=(0.0, 0.0, 0.0), angular_velocity=(0.0, 0.0, 0.0)) -> None:
-        """V^0 = a + ω × X, d^0 = 0, H^0 = weak curvature (NUMERICS.md §5)."""
+    def initialize(self, velocity=(0.0, 0.0, 0.0), angular_velocity=(0.0, 0.0, 0.0),
+                   redistribute: int = 3) -> None:
+        """V^0 = a + ω × X, d^0 = 0, H^0 = weak curvature (NUMERICS.md §5).
+
+        ``redistribute`` BGN passes (F3)+(F4) with V = 0 first move the nodes tangentially to the
+        distribution the time steps maintain. H^0 is then the curvature (F3) itself assigns to Γ_h^0
+        (a final pass without moving): the L²-projected weak curvature differs from it by O(h²)
+        (U_H 20.49 vs 20.65 at maxh 0.3), which would appear as a spurious energy jump in step 1.
+        """
+        for _ in range(redistribute):
+            redistribute_mesh(self.surface, self.Xs, self.Ss, self.inverse)
+        H0, _ = redistribute_mesh(self.surface, self.Xs, self.Ss, self.inverse, move=False)
         X = self.surface.position
         V0 = ngs.CF(tuple(float(v) for v in velocity)) + ngs.Cross(ngs.CF(tuple(map(float, angular_velocity))), X)
         self.Vn.Set(V0, definedon=self.mesh.Boundaries(".*"))
         self.dn.vec[:] = 0.0
-        self.Hn.vec.data = weak_mean_curvature(self.surface, self.Ss, self.inverse).vec
+        self.Hn.vec.data = H0.vec
         self.A0 = self.surface.area()
 
     def step(self) -> StepTimings:
@@ -197,6 +207,34 @@ class ALEStepper:
             if eta is not None:
                 total += ngs.InnerProduct(eta, n_of(self.V, f.nu))
         return float(self.surface.integrate(total, order=8))
+
+
+def redistribute_mesh(surface: Surface, Xs, Ss, inverse: str = "pardiso", move: bool = True):
+    """One BGN pass with V = 0: (H ν, Y) + (G(d), G(Y)) = −(Div_C Y, 1), (d·ν, ψ) = 0; then X += d.
+
+    Returns (H, max |d|): the curvature the time steps' (F3) assigns to the current surface, and the size
+    of the tangential node motion. NUMERICS.md §5.
+    """
+    fes = ngs.FESpace([Ss, Xs])
+    (H, d), (psi, Y) = fes.TnT()
+    nu, dS = surface.normal, surface.ds(QUAD_ORDER)
+    a = ngs.BilinearForm(fes)
+    a += (H * ngs.InnerProduct(nu, Y) + ngs.InnerProduct(G(d), G(Y))).Compile() * dS
+    a += (ngs.InnerProduct(d, nu) * psi).Compile() * dS
+    f = ngs.LinearForm(fes)
+    f += (-div_C(Y)).Compile() * dS
+    sol = ngs.GridFunction(fes)
+    with ngs.TaskManager():
+        a.Assemble()
+        f.Assemble()
+        sol.vec.data = a.mat.Inverse(fes.FreeDofs(), inverse=inverse) * f.vec
+    if move:
+        surface.move(sol.components[1].vec)
+    import numpy as np
+
+    H = ngs.GridFunction(Ss, "H")
+    H.vec.data = sol.components[0].vec
+    return H, float(np.abs(sol.components[1].vec.FV().NumPy()).max())
 
 
 def weak_mean_curvature(surface: Surface, Ss: ngs.FESpace, inverse: str = "pardiso") -> ngs.GridFunction:

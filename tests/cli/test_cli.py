@@ -1,0 +1,142 @@
+"""CLI: outputs of a run, bad input (one line, exit 2, nothing written), --force, failure (exit 3)."""
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from lipidflow.cli import app
+
+ROOT = Path(__file__).resolve().parents[2]
+runner = CliRunner()
+
+TINY = """
+[surface]
+shape = "sphere"
+maxh = 0.4
+perturbation = [ { l = 5, m = 3, amplitude = 0.3 } ]
+[model]
+name = "nsh"
+[time]
+dt = 1e-2
+t_end = 0.05
+[output]
+vtk_every = 2
+"""
+
+REQUIRED_COLUMNS = "step,t,dt,U_H,E_pot,E_kin,E_total,dissipation,area,volume,min_angle_deg,max_speed".split(",")
+
+
+@pytest.fixture
+def case(tmp_path):
+    p = tmp_path / "case.toml"
+    p.write_text(TINY)
+    return p
+
+
+def test_run_writes_all_outputs(case, tmp_path):
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["run", str(case), "--out", str(out), "--set", "time.t_end=0.04"])
+    assert res.exit_code == 0, res.output
+    for f in ("config.toml", "energy.csv", "energy.png", "summary.json", "paraview/fields.pvd"):
+        assert (out / f).is_file(), f
+    rows = list(csv.DictReader(open(out / "energy.csv")))
+    assert set(REQUIRED_COLUMNS) <= set(rows[0])
+    assert len(rows) == 5 and float(rows[-1]["t"]) == pytest.approx(0.04)
+    s = json.loads((out / "summary.json").read_text())
+    for k in ("status", "t", "steps", "wall_time_s", "ndofs", "U_H", "area", "volume", "radius_equivalent"):
+        assert k in s
+    assert s["status"] == "finished" and s["steps"] == 4
+    assert "t_end = 0.04" in (out / "config.toml").read_text()  # the resolved config, with overrides
+    assert "lipidflow_version" in (out / "config.toml").read_text()
+    assert len(list((out / "paraview").glob("*.vtu"))) == 3  # steps 0, 2, 4
+    # the resolved config is itself a valid config
+    assert runner.invoke(app, ["check", str(out / "config.toml")]).exit_code == 0
+
+
+def test_existing_output_needs_force(case, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("precious")
+    res = runner.invoke(app, ["run", str(case), "--out", str(out), "--set", "time.t_end=0.01"])
+    assert res.exit_code == 2 and "--force" in res.output
+    assert (out / "keep.txt").read_text() == "precious"
+    res = runner.invoke(app, ["run", str(case), "--out", str(out), "--set", "time.t_end=0.01", "--force"])
+    assert res.exit_code == 0 and not (out / "keep.txt").exists()
+
+
+BAD = [
+    ("unknown key", "[time]\ndtt = 1.0\n", [], "time.dtt"),
+    ("wrong type", "[model]\nkappa = 'soft'\n", [], "model.kappa"),
+    ("negative viscosity", "[model]\nupsilon = -1.0\n", [], "model.upsilon"),
+    ("dt <= 0", "[time]\ndt = 0.0\n", [], "time.dt"),
+    ("t_end < 0", "[time]\nt_end = -1.0\n", [], "time.t_end"),
+    ("maxh <= 0", "[surface]\nmaxh = 0.0\n", [], "surface.maxh"),
+    ("|m| > l", "[surface]\nperturbation = [ { l = 2, m = 3, amplitude = 0.1 } ]\n", [], "surface.perturbation"),
+    ("unknown model", "[model]\nname = 'nope'\n", [], "model.name"),
+    ("unknown shape", "[surface]\nshape = 'torus'\n", [], "surface.shape"),
+    ("ellipsoid without axes", "[surface]\nshape = 'ellipsoid'\n", [], "axes"),
+    ("bad immobility", "[model]\nimmobility = 'sticky'\n", [], "model.immobility"),
+    ("missing mesh file", "[surface]\nshape = 'file'\npath = 'nowhere.stl'\n", [], "nowhere.stl"),
+    ("not TOML", "[surface\n", [], "TOML"),
+    ("--set unknown key", "", ["--set", "time.foo=1"], "time.foo"),
+    ("--set bad value", "", ["--set", "time.dt=-1"], "time.dt"),
+    ("--set without =", "", ["--set", "time.dt"], "KEY=VALUE"),
+    ("nan", "[model]\nkappa = nan\n", [], "model.kappa"),
+]
+
+
+@pytest.mark.parametrize("what,text,extra,needle", BAD, ids=[b[0] for b in BAD])
+def test_bad_input_one_line_exit_2_nothing_written(tmp_path, what, text, extra, needle):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    out = tmp_path / "out"
+    for cmd in (["run", str(p), "--out", str(out), *extra], ["check", str(p), *extra]):
+        res = runner.invoke(app, cmd)
+        assert res.exit_code == 2, (what, res.output)
+        lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+        assert len(lines) == 1 and needle in lines[0], (what, res.stderr)
+        assert not out.exists()
+
+
+def test_missing_config_file(tmp_path):
+    res = runner.invoke(app, ["check", str(tmp_path / "none.toml")])
+    assert res.exit_code == 2 and "none.toml" in res.stderr
+
+
+def test_bad_mesh_file_is_input_error(tmp_path):
+    (tmp_path / "open.stl").write_text("solid x\nendsolid x\n")
+    p = tmp_path / "c.toml"
+    p.write_text("[surface]\nshape = 'file'\npath = 'open.stl'\n")
+    res = runner.invoke(app, ["run", str(p), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2 and "open.stl" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_numerical_failure_exit_3_keeps_outputs(case, tmp_path, monkeypatch):
+    from lipidflow.timestepping import ale
+
+    real_step = ale.ALEStepper.step
+
+    def failing_step(self):
+        if self.step_count == 2:
+            raise ale.SolveError("factorisation failed: injected")
+        return real_step(self)
+
+    monkeypatch.setattr(ale.ALEStepper, "step", failing_step)
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["run", str(case), "--out", str(out)])
+    assert res.exit_code == 3
+    assert "step 3" in res.stderr and "injected" in res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "failed" and s["steps"] == 2 and "injected" in s["message"]
+    assert len(list(csv.DictReader(open(out / "energy.csv")))) == 3  # steps 0, 1, 2 kept
+
+
+def test_installed_entry_point():
+    exe = Path(sys.executable).parent / "lipidflow"
+    res = subprocess.run([str(exe), "--help"], capture_output=True, text=True)
+    assert res.returncode == 0 and "run" in res.stdout

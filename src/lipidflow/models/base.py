@@ -7,7 +7,7 @@ from typing import Any, ClassVar
 
 import ngsolve as ngs
 
-__all__ = ["Fields", "Stress", "Model", "MODELS", "register_model"]
+__all__ = ["Fields", "Stress", "Model", "OrderParameterModel", "MODELS", "register_model"]
 
 CF = ngs.CoefficientFunction
 
@@ -25,7 +25,8 @@ class Fields:
     nu: CF
     P: CF
     II: CF
-    beta: Any = None
+    beta: Any = 2.0 / 3.0
+    K: Any = None
 
 
 class Stress(ABC):
@@ -88,4 +89,31 @@ class Model(ABC):
 
     def rigid_rotations_free(self) -> bool:
         """Whether rigid rotations cost no dissipation (true unless a material immobility damps them)."""
-        return True
+        return not (getattr(self.params, "delta", 0) and getattr(self.params, "M", 0) > 0)
+
+    @property
+    def helfrich_kappa(self) -> float:
+        """κ in the paper's plotted U_H = ∫ κ/2 H² (Fig. results: κ/2 = L = 0.1 for every model)."""
+        return self.params.kappa
+
+
+class OrderParameterModel(Model):
+    """A model with the scalar order β (BE, LH): adds the molecular equation (NUMERICS.md §4),
+
+    (M + υξ²/2) β̇ = L Δ_C β + β g(β; H, K),  β̇ = ∂_t β + ∇β·(V − V_o).
+    """
+
+    freeze_beta: bool = False
+
+    @property
+    def m_beta(self) -> float:
+        return self.params.m_beta
+
+    @property
+    @abstractmethod
+    def L(self) -> float:
+        """Elastic parameter L (coefficient of Δ_C β)."""
+
+    @abstractmethod
+    def molecular_g(self, beta, H, K) -> CF:
+        """g in the molecular force L Δβ + β g(β; H, K) (pointwise; lagged in the Picard step)."""

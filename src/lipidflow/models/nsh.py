@@ -99,6 +99,3 @@ class SurfaceNavierStokesHelfrich(Model):
     def energy_densities(self, f: Fields):
         """Helfrich energy density κ/2 (H − H0)² (eq. H_R3's potential; constants −κ̄K, −ϖ dropped)."""
         return {"bending": 0.5 * self.params.kappa * (f.H - self.params.H0) ** 2}
-
-    def rigid_rotations_free(self) -> bool:
-        return not (self.params.delta and self.params.M > 0)

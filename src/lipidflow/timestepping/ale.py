@@ -8,7 +8,8 @@ import ngsolve as ngs
 
 from ..discretization.surface_ops import G, div_C, grad_s, n_of
 from ..geometry.surfaces import Surface
-from ..models.base import Fields, Model
+from ..geometry.curvature import DistributionalGaussCurvature
+from ..models.base import Fields, Model, OrderParameterModel
 
 __all__ = ["ALEStepper", "StepTimings", "SolveError"]
 
@@ -44,7 +45,7 @@ class ALEStepper:
     """
 
     def __init__(self, model: Model, surface: Surface, dt: float, area_correction: bool = True,
-                 inverse: str = "pardiso"):
+                 inverse: str = "pardiso", beta_iterations: int = 1):
         self.model, self.surface = model, surface
         self.mesh = mesh = surface.mesh
         self.inverse = inverse
@@ -66,6 +67,15 @@ class ALEStepper:
         self.dn = ngs.GridFunction(self.Xs, "d")      # d^n = X^n − X^{n−1}
         self.Hn = ngs.GridFunction(self.Ss, "H")      # H^n
         self.pn = ngs.GridFunction(self.Qs, "p")      # p̃^n (output only)
+        self.has_beta = isinstance(model, OrderParameterModel)
+        self.beta = ngs.GridFunction(self.Ss, "beta")     # β^{n+1} during a step, β^n between steps
+        self.beta.Set(2.0 / 3.0, definedon=mesh.Boundaries(".*"))
+        self.gauss = DistributionalGaussCurvature(surface, self.Ss)   # K_h (Gauss–Bonnet consistent)
+        self.beta_rate = 0.0
+        if self.has_beta:
+            from .molecular import MolecularStep
+
+            self.molecular = MolecularStep(self, iterations=beta_iterations)
         self.A0 = surface.area()
         self.step_count = 0
         self._build_forms()
@@ -73,7 +83,8 @@ class ALEStepper:
     # ------------------------------------------------------------------ forms
     def fields(self, V, H) -> Fields:
         s = self.surface
-        return Fields(V=V, H=H, nu=s.normal, P=s.projection, II=s.shape_operator)
+        beta = self.beta if self.has_beta else 2.0 / 3.0
+        return Fields(V=V, H=H, nu=s.normal, P=s.projection, II=s.shape_operator, beta=beta, K=self.gauss.K)
 
     def _build_forms(self):
         s, m, tau = self.surface, self.model, self.tau
@@ -144,7 +155,7 @@ class ALEStepper:
         return self.tau.Get()
 
     def initialize(self, velocity=(0.0, 0.0, 0.0), angular_velocity=(0.0, 0.0, 0.0),
-                   redistribute: int = 3) -> None:
+                   redistribute: int = 3, beta=2.0 / 3.0) -> None:
         """V^0 = a + ω × X, d^0 = 0, H^0 = weak curvature (NUMERICS.md §5).
 
         ``redistribute`` BGN passes (F3)+(F4) with V = 0 first move the nodes tangentially to the
@@ -160,12 +171,20 @@ class ALEStepper:
         self.Vn.Set(V0, definedon=self.mesh.Boundaries(".*"))
         self.dn.vec[:] = 0.0
         self.Hn.vec.data = H0.vec
+        self.beta.Set(beta, definedon=self.mesh.Boundaries(".*"))
+        self.gauss.update()
         self.A0 = self.surface.area()
 
     def step(self) -> StepTimings:
         """Advance one step: assemble on Γ_h^n, solve, then move the mesh X^{n+1} = X^n + d."""
         t0 = time.perf_counter()
         s = self.surface
+        extras = {}
+        if self.has_beta and not self.model.freeze_beta:
+            extras["beta_step"] = self.molecular.solve()   # β^{n+1} on Γ_h^n first (Lie splitting, §7)
+            t0b = time.perf_counter()
+            extras["t_beta"] = t0b - t0
+            t0 = t0b
         if self.area_correction:
             An = s.area()
             self.area_rate.Set((self.A0 - An) / (self.dt * An))
@@ -185,14 +204,19 @@ class ALEStepper:
         if not np.all(np.isfinite(self.state.vec.FV().NumPy())):
             raise SolveError("linear solve returned non-finite values")
         self.dissipation = self.dissipation_rate()  # D^{n+1} on Γ_h^n
+        if self.has_beta and not self.model.freeze_beta:
+            self.dissipation += self.molecular.rate_dissipation()
+            self.molecular.accept()
         s.move(self.d.vec)
+        self.gauss.update()  # K_h^{n+1}: for the diagnostics and the next β-step
         self.Vn.vec.data = self.V.vec
         self.dn.vec.data = self.d.vec
         self.Hn.vec.data = self.H.vec
         self.pn.vec.data = self.p.vec
         self.step_count += 1
         t4 = time.perf_counter()
-        return StepTimings(assembly=t1 - t0, factorization=t2 - t1, solve=t3 - t2, total=t4 - t0)
+        return StepTimings(assembly=t1 - t0, factorization=t2 - t1, solve=t3 - t2,
+                           total=t4 - t0 + extras.get("t_beta", 0.0), extras=extras)
 
     def dissipation_rate(self) -> float:
         """D = Σ_dissipative (σ(V), G(V)) + (η(V), n(V)) (paper, section energy_rate), V = V^{n+1} on Γ_h^n."""

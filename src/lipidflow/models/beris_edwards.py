@@ -1,0 +1,73 @@
+"""Surface Beris–Edwards model for symmetric bilayers (paper eq. BE_R3), implemented from its own stress and
+molecular force (not through the LH parameter map), so that the BE ≡ LH consistency test is meaningful."""
+from __future__ import annotations
+
+import ngsolve as ngs
+
+from ..discretization.surface_ops import grad_s
+from .base import Fields, OrderParameterModel, Stress, register_model
+from .landau_helfrich import MaterialImmobility, NematicViscous
+from .parameters import BEParams, check_be
+
+__all__ = ["BEParams", "BEElastic", "SurfaceBerisEdwards"]
+
+
+class BEElastic(Stress):
+    """Elastic part of tΣ in eq. BE_R3: σ = −(3L/2)(∇β⊗∇β + 3β² H II), η = −(9L/2) β (β∇H + 2 II∇β)
+    (NUMERICS.md §2 row BE-el). H-linear parts implicit in H^{n+1}, the rest known."""
+
+    label = "sigma_BE, eta_BE"
+
+    def __init__(self, L):
+        self.L = L
+
+    def implicit(self, f: Fields):
+        L, b = self.L, f.beta
+        return -4.5 * L * b**2 * f.H * f.II, -4.5 * L * b**2 * grad_s(f.H)
+
+    def explicit(self, f: Fields):
+        L, b = self.L, f.beta
+        gb = grad_s(b)
+        return -1.5 * L * ngs.OuterProduct(gb, gb), -9 * L * b * (f.II * gb)
+
+
+@register_model("be")
+class SurfaceBerisEdwards(OrderParameterModel):
+    """Surface Beris–Edwards model, eq. BE_R3: ρ(∂_t V + ∇_C V (V − V_o)) = Grad_C p̃ + Div_C tΣ,
+    (M + υξ²/2) β̇ = L(Δβ − 3β(H² − 2K)) − (2a + bβ + 3cβ²)β, Div_C V = 0."""
+
+    Params = BEParams
+
+    def __init__(self, params: BEParams, freeze_beta: bool = False):
+        check_be(params)
+        super().__init__(params)
+        self.freeze_beta = freeze_beta
+
+    def stresses(self):
+        p = self.params
+        return [NematicViscous(p.upsilon, p.xi), BEElastic(p.L), MaterialImmobility(p.M, p.delta)]
+
+    @property
+    def L(self) -> float:
+        return self.params.L
+
+    @property
+    def helfrich_kappa(self) -> float:
+        """κ = 2L (eq. consistency), so that U_H = ∫ L H² as in Fig. results."""
+        return 2 * self.params.L
+
+    def molecular_g(self, beta, H, K):
+        """Non-Laplacian molecular force of eq. BE_mol divided by β: −3L(H² − 2K) − (2a + bβ + 3cβ²)."""
+        p = self.params
+        return -3 * p.L * (H**2 - 2 * K) - (2 * p.a + p.b * beta + 3 * p.c * beta**2)
+
+    def energy_densities(self, f: Fields):
+        """U_EL + U_TH (NUMERICS.md §8): 3L/4 (|∇β|² + 3H²β² − 6Kβ²) + 3a/2 β² + b/2 β³ + 9c/8 β⁴."""
+        p, b = self.params, f.beta
+        gb = grad_s(b)
+        return {
+            "elastic": 0.75 * p.L * ngs.InnerProduct(gb, gb),
+            "bending": 2.25 * p.L * f.H**2 * b**2,
+            "gaussian": -4.5 * p.L * f.K * b**2,
+            "thermotropic": 1.5 * p.a * b**2 + 0.5 * p.b * b**3 + 1.125 * p.c * b**4,
+        }

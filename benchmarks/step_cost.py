@@ -51,6 +51,7 @@ PERTURBATION = (5, 3, 0.5)  # l, m, amplitude
 RATIO_TARGET = 1.3
 MEM_TARGET_MB = 4096.0
 MARK = "@@STEP_COST_RESULT "
+COMPACT_MDO_MAX_NDOF = 60_000  # --matrix-check: compacted matrix + minimum degree only up to this size
 
 
 # ---------------------------------------------------------------------------------------------- child
@@ -160,7 +161,8 @@ def _matrix_check(stepper) -> dict:
     del rows, cols, vals, nz, bi, bj
     out["orig_mdo"] = _bare_factor(m, fd)
     out["orig_metis"] = _bare_factor(m, fd, flags={"ordering": "metis"})
-    out["compact_mdo"] = _bare_factor(mc, fd)
+    if m.height <= COMPACT_MDO_MAX_NDOF:  # minimum degree on the compacted pattern: fill explodes
+        out["compact_mdo"] = _bare_factor(mc, fd)
     out["compact_metis"] = _bare_factor(mc, fd, flags={"ordering": "metis"})
     return out
 
@@ -190,6 +192,11 @@ def run_single(maxh: float, steps: int, umfpack: bool, matrix_check: bool, ngs_t
     surface.move = prof.wrap("move", surface.move)
     surface.integrate = prof.wrap("integrate", surface.integrate)
     stepper.dissipation_rate = prof.wrap("dissipation", stepper.dissipation_rate)
+    for attr in ("gauss", "molecular"):  # per-step extras of newer ALEStepper versions, when present
+        obj = getattr(stepper, attr, None)
+        for meth in ("update", "solve"):
+            if obj is not None and callable(getattr(obj, meth, None)):
+                setattr(obj, meth, prof.wrap(f"{attr}.{meth}", getattr(obj, meth)))
     energies.mesh_quality = prof.wrap("mesh_quality", energies.mesh_quality)
     energies.max_norm = prof.wrap("max_norm", energies.max_norm)
 
@@ -258,8 +265,23 @@ def _flag(ok: bool) -> str:
     return "PASS" if ok else "MISS"
 
 
+def _source_state() -> str:
+    """Commit and uncommitted files of the checkout the library is imported from (src changes under edits)."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    try:
+        rev = subprocess.run(["git", "-C", root, "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--", "src"], capture_output=True,
+                               text=True).stdout.split("\n")
+        dirty = [ln[3:] for ln in dirty if ln.strip()]
+        return f"{rev or '?'}" + (f" + uncommitted: {', '.join(dirty)}" if dirty else " (clean src)")
+    except OSError:
+        return "unknown"
+
+
 def report(results: list[dict]) -> None:
     th = results[0]["threads"]
+    print(f"\nsource: {_source_state()}")
     env = ", ".join(f"{k}={v if v is not None else 'unset'}" for k, v in th["env"].items())
     print(f"\nthreads: ngsolve TaskManager {th['taskmanager_threads']} (outside TaskManager "
           f"{th['ngsolve_default_threads']}); MKL max threads {th['mkl_max_threads']} via {th['mkl_source']}; "
@@ -282,19 +304,23 @@ def report(results: list[dict]) -> None:
     print(f"targets: ratio = total step / (factorisation + solve) <= {RATIO_TARGET}; peak RSS <= 4 GB at ~200k "
           f"DOFs (applied to every row). total step = StepTimings.total + evaluate().")
 
-    print("\nwhere the time outside factorisation + solve goes (s per step; 'rest' = finite check + copies):")
+    print("\nwhere the time outside factorisation + solve goes (s per step; K_h = stepper.gauss.update(), "
+          "'rest' = finite check + copies + anything unlisted):")
     hdr = (f"{'ndofs':>8} {'area':>7} {'a+f asm':>8} {'(a asm':>7} {'f asm)':>7} {'dissip':>7} {'move':>7} "
-           f"{'rest':>7} {'diagn':>7} {'(integr':>8} {'quality':>8} {'maxnorm)':>8} {'step/(f+s)':>10}")
+           f"{'K_h':>7} {'rest':>7} {'diagn':>7} {'(integr':>8} {'quality':>8} {'maxnorm)':>8} {'step/(f+s)':>10}")
     print(hdr)
     print("-" * len(hdr))
     for r in results:
         m, p = r["mean"], r["profile"]
         area, dis, move = p.get("step.area", 0.0), p.get("step.dissipation", 0.0), p.get("step.move", 0.0)
-        rest = m["step"] - m["assembly"] - m["factorization"] - m["solve"] - dis - move
+        gauss = p.get("step.gauss.update", 0.0)
+        other = sum(v for k, v in p.items() if k.startswith("step.molecular"))
+        rest = m["step"] - m["assembly"] - m["factorization"] - m["solve"] - dis - move - gauss - other
         print(f"{r['ndofs']:>8} {area:>7.3f} {m['assembly'] - area:>8.3f} {r['a_assemble_s']:>7.3f} "
-              f"{r['f_assemble_s']:>7.3f} {dis:>7.3f} {move:>7.3f} {rest:>7.3f} {m['diagnostics']:>7.3f} "
-              f"{p.get('diag.integrate', 0.0):>8.3f} {p.get('diag.mesh_quality', 0.0):>8.3f} "
-              f"{p.get('diag.max_norm', 0.0):>8.3f} {m['step'] / (m['factorization'] + m['solve']):>10.2f}")
+              f"{r['f_assemble_s']:>7.3f} {dis:>7.3f} {move:>7.3f} {gauss:>7.3f} {rest:>7.3f} "
+              f"{m['diagnostics']:>7.3f} {p.get('diag.integrate', 0.0):>8.3f} "
+              f"{p.get('diag.mesh_quality', 0.0):>8.3f} {p.get('diag.max_norm', 0.0):>8.3f} "
+              f"{m['step'] / (m['factorization'] + m['solve']):>10.2f}")
     print("(a asm, f asm: one separate re-assembly after the timed steps; 'integr' includes area and volume)")
 
     print("\nbare PARDISO factorisation of the last matrix (NGSolve defaults) and re-factorisation with the "
@@ -326,7 +352,11 @@ def report(results: list[dict]) -> None:
             c = r["matrix_check"]
             for key, label in (("orig_mdo", "full, MDO"), ("orig_metis", "full, METIS"),
                                ("compact_mdo", "compact, MDO"), ("compact_metis", "compact, METIS")):
-                v = c[key]
+                v = c.get(key)
+                if v is None:
+                    print(f"{r['ndofs']:>8} {'':>10} {'':>10} {'':>7} {label:>14}  skipped (> {COMPACT_MDO_MAX_NDOF}"
+                          " DOFs: minimum-degree fill explodes on the compacted pattern)")
+                    continue
                 print(f"{r['ndofs']:>8} {c['nze']:>10} {c['nonzeros']:>10} {100 * (1 - c['nonzeros'] / c['nze']):>6.1f}%"
                       f" {label:>14} {v['factor_s']:>9.3f} {v.get('update_s', float('nan')):>9.3f} "
                       f"{v.get('factor_nnz', 0):>11} {v.get('mem_mb', 0):>6.0f}")
@@ -340,7 +370,7 @@ def report(results: list[dict]) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[1], formatter_class=argparse.RawTextHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0], formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--sizes", help="comma list of maxh (default %s)" % ",".join(map(str, DEFAULT_SIZES)))
     ap.add_argument("--steps", type=int, default=3, help="timed steps per size after 1 warm-up (default 3)")
     ap.add_argument("--quick", action="store_true", help="only the two smallest sizes")

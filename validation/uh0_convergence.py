@@ -35,18 +35,13 @@ def _d2(f, t, h):
             + (f(t + 3 * h) + f(t - 3 * h)) / 90.0) / (h * h)
 
 
-def parametric_geometry(X, nth: int = 240, nph: int = 240, fd_step: float = 2e-3) -> dict:
-    """Area, volume, ∫H², ∫K and the quadrature data of a closed surface X(θ, φ) (θ ∈ (0, π), φ periodic).
+def surface_forms(X, T, P, fd_step: float = 2e-3) -> dict:
+    """Position, outward normal, area density |X_θ × X_φ|, H and K of X(θ, φ) at the arrays (T, P).
 
     ``X(theta, phi)`` returns an array of shape (3, *theta.shape). Convention NUMERICS.md §0: outward ν,
-    II = −∇ν, H = tr II = g^{ij} (∂_i∂_j X · ν)  (sphere: −2/r).
+    II = −∇ν, H = tr II = g^{ij} (∂_i∂_j X · ν)  (sphere: −2/r). Derivatives by 6th-order central
+    differences (error ~1e-9 away from the poles θ = 0, π).
     """
-    g, w = np.polynomial.legendre.leggauss(nth)
-    th = (g + 1) * np.pi / 2
-    wth = w * np.pi / 2
-    ph = np.linspace(0.0, 2 * np.pi, nph, endpoint=False)
-    T, P = np.meshgrid(th, ph, indexing="ij")
-    W = np.outer(wth, np.full(nph, 2 * np.pi / nph))
     h = fd_step
     x = X(T, P)
     xt = _d1(lambda t: X(t, P), T, h)
@@ -61,11 +56,25 @@ def parametric_geometry(X, nth: int = 240, nph: int = 240, fd_step: float = 2e-3
     nu = nu * np.sign((nu * x).sum(0))  # outward (star-shaped surfaces)
     e, f, gg = (xtt * nu).sum(0), (xtp * nu).sum(0), (xpp * nu).sum(0)
     det = E * G - F * F
-    H = (e * G - 2 * f * F + gg * E) / det
-    K = (e * gg - f * f) / det
-    dA = J * W
-    return dict(area=dA.sum(), volume=((x * nu).sum(0) * dA).sum() / 3.0, H2=(H * H * dA).sum(),
-                K=(K * dA).sum(), x=x, nu=nu, H=H, dA=dA)
+    return dict(x=x, nu=nu, J=J, H=(e * G - 2 * f * F + gg * E) / det, K=(e * gg - f * f) / det)
+
+
+def parametric_geometry(X, nth: int = 240, nph: int = 240, fd_step: float = 2e-3) -> dict:
+    """Area, volume, ∫H², ∫K of a closed surface X(θ, φ) (θ ∈ (0, π), φ ∈ [0, 2π) periodic).
+
+    Gauss–Legendre in θ × trapezoid in φ (spectrally accurate for smooth closed surfaces).
+    """
+    g, w = np.polynomial.legendre.leggauss(nth)
+    th = (g + 1) * np.pi / 2
+    wth = w * np.pi / 2
+    ph = np.linspace(0.0, 2 * np.pi, nph, endpoint=False)
+    T, P = np.meshgrid(th, ph, indexing="ij")
+    W = np.outer(wth, np.full(nph, 2 * np.pi / nph))
+    sf = surface_forms(X, T, P, fd_step)
+    dA = sf["J"] * W
+    H, K = sf["H"], sf["K"]
+    return dict(area=dA.sum(), volume=((sf["x"] * sf["nu"]).sum(0) * dA).sum() / 3.0, H2=(H * H * dA).sum(),
+                K=(K * dA).sum(), theta=T, phi=P, H=H, dA=dA)
 
 
 def benchmark_parametrisation(r0: float = R0):

@@ -49,6 +49,12 @@ def run(config: ConfigArg,
         prepare_output(out, force)
     except ConfigError as exc:
         _fail(str(exc), EXIT_BAD_INPUT)
+    import signal
+
+    def _terminate(signum, frame):  # SIGTERM (e.g. a batch scheduler) ends the run like Ctrl-C
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         summary = sim.run()
     except RunFailed as exc:

@@ -80,15 +80,71 @@ class NSHModelConfig(_Strict):
         return NSHParams(**self.model_dump(exclude={"name"}))
 
 
-MODEL_CONFIGS: dict[str, type[_Strict]] = {"nsh": NSHModelConfig}
+class _FluidKeys(_Strict):
+    immobility: Literal["jaumann", "material"] = "jaumann"
+    rho: NonNegative = 1.0
+    upsilon: Positive = 1.0
+    xi: float = 0.0
+    M: NonNegative = 1.0
+
+
+class LHModelConfig(_FluidKeys):
+    """``[model]`` for name = "lh": hydrodynamic surface Landau–Helfrich (eq. full_R3)."""
+
+    name: Literal["lh"] = "lh"
+    L: NonNegative = 0.1
+    kappa: NonNegative = 0.2
+    kappa_bar: NonNegative = 0.2
+    H0: float = 0.0
+    H0_hat: float = 0.0
+    varpi: float = 1.0
+    a_hat: float = 0.0
+
+    @model_validator(mode="after")
+    def _regime(self):
+        from .models.parameters import check_lh
+
+        check_lh(self.params())
+        return self
+
+    def params(self):
+        from .models.parameters import LHParams
+
+        return LHParams(**self.model_dump(exclude={"name"}))
+
+
+class BEModelConfig(_FluidKeys):
+    """``[model]`` for name = "be": surface Beris–Edwards (eq. BE_R3)."""
+
+    name: Literal["be"] = "be"
+    L: NonNegative = 0.1
+    a: float = 0.0
+    b: float = -27.0
+    c: float = 13.5
+
+    @model_validator(mode="after")
+    def _regime(self):
+        from .models.parameters import check_be
+
+        check_be(self.params())
+        return self
+
+    def params(self):
+        from .models.parameters import BEParams
+
+        return BEParams(**self.model_dump(exclude={"name"}))
+
+
+MODEL_CONFIGS: dict[str, type[_Strict]] = {"nsh": NSHModelConfig, "lh": LHModelConfig, "be": BEModelConfig}
 ModelConfig = Annotated[Union[tuple(MODEL_CONFIGS.values())], Field(discriminator="name")]
 
 
 class InitialConfig(_Strict):
-    """``[initial]``: V⁰ = velocity + angular_velocity × X."""
+    """``[initial]``: V⁰ = velocity + angular_velocity × X; uniform β⁰ = beta (BE, LH; default 2/3)."""
 
     velocity: Vec3 = [0.0, 0.0, 0.0]
     angular_velocity: Vec3 = [0.0, 0.0, 0.0]
+    beta: float = 2.0 / 3.0
 
 
 class TimeConfig(_Strict):
@@ -113,6 +169,7 @@ class SolverConfig(_Strict):
 
     inverse: Literal["pardiso", "umfpack", "sparsecholesky"] = "pardiso"
     area_correction: bool = True
+    beta_iterations: Annotated[int, Field(ge=1, le=20)] = 1
 
 
 class MetaConfig(_Strict):

@@ -11,7 +11,7 @@ import ngsolve as ngs
 
 from . import __version__
 from .config import ConfigError, RunConfig, dump_config
-from .diagnostics.energies import DIAGNOSTIC_COLUMNS, evaluate
+from .diagnostics.energies import diagnostic_columns, evaluate
 from .geometry import surfaces
 from .io.files import EnergyCSV, VTKSeries, atomic_write_text, plot_energy, write_json
 from .models import MODELS
@@ -19,8 +19,9 @@ from .timestepping.ale import ALEStepper, SolveError
 
 __all__ = ["Simulation", "RunFailed", "build_surface", "build_model", "prepare_output"]
 
-CSV_COLUMNS = ["step", "t", "dt", *DIAGNOSTIC_COLUMNS, "energy_residual", "area_drift",
-               "t_assembly", "t_factorization", "t_solve", "t_step"]
+def csv_columns(stepper) -> list[str]:
+    return ["step", "t", "dt", *diagnostic_columns(stepper), "energy_residual", "area_drift",
+            "t_assembly", "t_factorization", "t_solve", "t_step"]
 
 
 class RunFailed(RuntimeError):
@@ -73,9 +74,10 @@ class Simulation:
         self.model = build_model(self.cfg)
         self.stepper = ALEStepper(self.model, self.surface, self.cfg.time.dt,
                                   area_correction=self.cfg.solver.area_correction,
-                                  inverse=_available_inverse(self.cfg.solver.inverse))
+                                  inverse=_available_inverse(self.cfg.solver.inverse),
+                                  beta_iterations=self.cfg.solver.beta_iterations)
         ic = self.cfg.initial
-        self.stepper.initialize(ic.velocity, ic.angular_velocity)
+        self.stepper.initialize(ic.velocity, ic.angular_velocity, beta=ic.beta)
         self.summary: dict = {}
 
     # ------------------------------------------------------------------
@@ -88,11 +90,13 @@ class Simulation:
         """Step to t_end, writing outputs as it goes. Raises RunFailed (outputs kept, status "failed")."""
         cfg, st, out = self.cfg, self.stepper, self.out
         atomic_write_text(out / "config.toml", dump_config(cfg))
-        csv = EnergyCSV(out / "energy.csv", CSV_COLUMNS)
+        csv = EnergyCSV(out / "energy.csv", csv_columns(st))
         vtk = None
         if cfg.output.vtk_every:
-            vtk = VTKSeries(self.surface.mesh, {"V": st.Vn, "p": st.pn, "H": st.Hn}, out / "paraview",
-                            cfg.output.vtk_subdivision)
+            fields = {"V": st.Vn, "p": st.pn, "H": st.Hn}
+            if st.has_beta:
+                fields.update(beta=st.beta, K=st.gauss.K)
+            vtk = VTKSeries(self.surface.mesh, fields, out / "paraview", cfg.output.vtk_subdivision)
         dt, nsteps = cfg.time.dt, self.n_steps()
         A0 = st.A0
         t0_wall = time.perf_counter()
@@ -161,6 +165,9 @@ class Simulation:
             "radius_equivalent": math.sqrt(diag["area"] / (4 * math.pi)),
             "min_angle_deg": diag["min_angle_deg"], "max_speed": diag["max_speed"], **extra,
         }
+        for k in ("beta_min", "beta_mean", "beta_max"):
+            if k in diag:
+                self.summary[k] = diag[k]
         write_json(self.out / "summary.json", self.summary)
 
 

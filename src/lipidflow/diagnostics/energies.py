@@ -6,12 +6,27 @@ import ngsolve as ngs
 
 from ..timestepping.ale import ALEStepper
 
-__all__ = ["DIAGNOSTIC_COLUMNS", "evaluate", "mesh_quality", "max_norm"]
+__all__ = ["DIAGNOSTIC_COLUMNS", "diagnostic_columns", "evaluate", "mesh_quality", "max_norm", "field_range"]
 
 DIAG_ORDER = 8  # quadrature degree for diagnostics (NUMERICS.md §6)
 
 DIAGNOSTIC_COLUMNS = ["U_H", "E_pot", "E_kin", "E_total", "dissipation", "area", "volume",
                       "min_angle_deg", "max_speed", "inverted_elements"]
+
+BETA_COLUMNS = ["beta_min", "beta_mean", "beta_max"]
+
+
+def diagnostic_columns(stepper: ALEStepper) -> list[str]:
+    """Columns of ``evaluate(stepper)``: the common ones, the energy split by term, β statistics."""
+    f = stepper.fields(stepper.Vn, stepper.Hn)
+    parts = list(stepper.model.energy_densities(f))
+    cols = list(DIAGNOSTIC_COLUMNS)
+    if len(parts) > 1:
+        cols += [f"E_{k}" for k in parts]
+    if stepper.has_beta:
+        cols += BETA_COLUMNS
+    return cols
+
 
 # element points used for max-norms: corners, edge midpoints, centroid (fields are P2: never read DOFs)
 _PTS = [(0, 0), (1, 0), (0, 1), (0.5, 0), (0.5, 0.5), (0, 0.5), (1 / 3, 1 / 3)]
@@ -23,6 +38,13 @@ def max_norm(surface, cf) -> float:
     pts = surface.mesh.MapToAllElements({ngs.ET.TRIG: ir}, ngs.BND)
     vals = np.asarray(cf(pts)).reshape(len(pts), -1)
     return float(np.max(np.linalg.norm(vals, axis=1)))
+
+
+def field_range(surface, cf) -> tuple[float, float]:
+    """(min, max) of a scalar field over corners, edge midpoints and centroids."""
+    ir = ngs.IntegrationRule(_PTS, [0.0] * len(_PTS))
+    vals = np.asarray(cf(surface.mesh.MapToAllElements({ngs.ET.TRIG: ir}, ngs.BND))).ravel()
+    return float(vals.min()), float(vals.max())
 
 
 def mesh_quality(surface, corners=None) -> tuple[float, int]:
@@ -60,13 +82,13 @@ def _vertex_index(surface):
 def evaluate(stepper: ALEStepper) -> dict[str, float]:
     """Diagnostics on the current surface Γ_h^n with the FE fields (V^n, H^n).
 
-    U_H = ∫ κ/2 H² (the paper's plotted quantity, κ of the model); E_pot = Σ of the model's energy
-    densities; E_kin = ∫ ρ/2 |V|²; dissipation = D^n of the last step (computed on Γ_h^{n-1}).
+    U_H = ∫ κ/2 H² (the paper's plotted quantity; κ = 2L for BE); E_pot = Σ of the model's energy
+    densities (with the distributional K_h); E_kin = ∫ ρ/2 |V|²; dissipation = D^n of the last step (computed on Γ_h^{n-1}).
     """
     s, m = stepper.surface, stepper.model
     f = stepper.fields(stepper.Vn, stepper.Hn)
     integ = lambda cf: float(s.integrate(cf, DIAG_ORDER))  # noqa: E731
-    U_H = integ(0.5 * m.params.kappa * stepper.Hn ** 2)
+    U_H = integ(0.5 * m.helfrich_kappa * stepper.Hn ** 2)
     parts = {k: integ(v) for k, v in m.energy_densities(f).items()}
     E_pot = sum(parts.values())
     E_kin = integ(0.5 * m.rho * ngs.InnerProduct(stepper.Vn, stepper.Vn))
@@ -84,4 +106,7 @@ def evaluate(stepper: ALEStepper) -> dict[str, float]:
         "inverted_elements": inverted,
     }
     out.update({f"E_{k}": v for k, v in parts.items() if len(parts) > 1})
+    if stepper.has_beta:
+        bmin, bmax = field_range(s, stepper.beta)
+        out.update(beta_min=bmin, beta_mean=integ(stepper.beta) / out["area"], beta_max=bmax)
     return out

@@ -31,7 +31,7 @@ class DistributionalGaussCurvature:
     quadrature.
     """
 
-    def __init__(self, surface: Surface, space: ngs.FESpace | None = None, order: int = 8):
+    def __init__(self, surface: Surface, space: ngs.FESpace | None = None, order: int = 16):
         self.surface = surface
         mesh = surface.mesh
         self.space = space if space is not None else ngs.H1(mesh, order=2)

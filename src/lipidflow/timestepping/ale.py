@@ -165,7 +165,7 @@ class ALEStepper:
         """
         for _ in range(redistribute):
             redistribute_mesh(self.surface, self.Xs, self.Ss, self.inverse)
-        H0, _ = redistribute_mesh(self.surface, self.Xs, self.Ss, self.inverse, move=False)
+        H0 = redistribute_mesh(self.surface, self.Xs, self.Ss, self.inverse, move=False)
         X = self.surface.position
         V0 = ngs.CF(tuple(float(v) for v in velocity)) + ngs.Cross(ngs.CF(tuple(map(float, angular_velocity))), X)
         self.Vn.Set(V0, definedon=self.mesh.Boundaries(".*"))
@@ -236,8 +236,7 @@ class ALEStepper:
 def redistribute_mesh(surface: Surface, Xs, Ss, inverse: str = "pardiso", move: bool = True):
     """One BGN pass with V = 0: (H ν, Y) + (G(d), G(Y)) = −(Div_C Y, 1), (d·ν, ψ) = 0; then X += d.
 
-    Returns (H, max |d|): the curvature the time steps' (F3) assigns to the current surface, and the size
-    of the tangential node motion. NUMERICS.md §5.
+    Returns H: the curvature the time steps' (F3) assigns to the current surface. NUMERICS.md §5.
     """
     fes = ngs.FESpace([Ss, Xs])
     (H, d), (psi, Y) = fes.TnT()
@@ -254,11 +253,9 @@ def redistribute_mesh(surface: Surface, Xs, Ss, inverse: str = "pardiso", move: 
         sol.vec.data = a.mat.Inverse(fes.FreeDofs(), inverse=inverse) * f.vec
     if move:
         surface.move(sol.components[1].vec)
-    import numpy as np
-
     H = ngs.GridFunction(Ss, "H")
     H.vec.data = sol.components[0].vec
-    return H, float(np.abs(sol.components[1].vec.FV().NumPy()).max())
+    return H
 
 
 def weak_mean_curvature(surface: Surface, Ss: ngs.FESpace, inverse: str = "pardiso") -> ngs.GridFunction:

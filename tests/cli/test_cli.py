@@ -86,6 +86,11 @@ BAD = [
     ("--set bad value", "", ["--set", "time.dt=-1"], "time.dt"),
     ("--set without =", "", ["--set", "time.dt"], "KEY=VALUE"),
     ("nan", "[model]\nkappa = nan\n", [], "model.kappa"),
+    ("kappa_bar > kappa", "[model]\nname = 'lh'\nkappa = 0.2\nkappa_bar = 0.3\n", [], "kappa_bar <= kappa"),
+    ("outside DW regime", "[model]\nname = 'lh'\nH0 = -20.0\nvarpi = 0.01\n", [], "DW_parameter_regime"),
+    ("BE unbounded", "[model]\nname = 'be'\nc = -1.0\n", [], "c > 0"),
+    ("LH key on BE", "[model]\nname = 'be'\nkappa = 0.2\n", [], "model.kappa"),
+    ("beta iterations 0", "[solver]\nbeta_iterations = 0\n", [], "solver.beta_iterations"),
 ]
 
 
@@ -140,3 +145,19 @@ def test_installed_entry_point():
     exe = Path(sys.executable).parent / "lipidflow"
     res = subprocess.run([str(exe), "--help"], capture_output=True, text=True)
     assert res.returncode == 0 and "run" in res.stdout
+
+
+@pytest.mark.parametrize("name", ["be", "lh"])
+def test_order_parameter_run_writes_beta(tmp_path, name):
+    p = tmp_path / "c.toml"
+    p.write_text(TINY.replace('name = "nsh"', f'name = "{name}"'))
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["run", str(p), "--out", str(out), "--set", "time.t_end=0.02"])
+    assert res.exit_code == 0, res.output
+    rows = list(csv.DictReader(open(out / "energy.csv")))
+    for col in ("beta_min", "beta_mean", "beta_max", "E_elastic", "E_bending", "E_gaussian"):
+        assert col in rows[0]
+    assert float(rows[-1]["beta_min"]) < 2 / 3  # β moved off 2/3 on the perturbed sphere
+    assert "beta" in (out / "paraview" / "fields.vtu").read_text(errors="ignore")[:20000]
+    s = json.loads((out / "summary.json").read_text())
+    assert {"beta_min", "beta_mean", "beta_max"} <= set(s)

@@ -176,7 +176,7 @@ def run_single(maxh: float, steps: int, umfpack: bool, matrix_check: bool, ngs_t
     from lipidflow.timestepping.ale import ALEStepper
 
     log = lambda msg: print(f"  [maxh {maxh:g}] {msg}", file=sys.stderr, flush=True)  # noqa: E731
-    res = {"maxh": maxh, "steps": steps, "threads": _thread_info()}
+    res = {"maxh": maxh, "steps": steps, "source": _source_state(), "threads": _thread_info()}
     t0 = time.perf_counter()
     surface = sphere(1.0, maxh, [Perturbation(*PERTURBATION)])
     stepper = ALEStepper(SurfaceNavierStokesHelfrich(NSHParams()), surface, DT)
@@ -265,23 +265,50 @@ def _flag(ok: bool) -> str:
     return "PASS" if ok else "MISS"
 
 
-def _source_state() -> str:
-    """Commit and uncommitted files of the checkout the library is imported from (src changes under edits)."""
+def _source_state() -> dict:
+    """The library code this process imports: git commit, uncommitted src files, hash of src/lipidflow/*.py.
+
+    Recorded by every child when it starts, since src/ may be edited while a long run is in progress.
+    """
+    import hashlib
+
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    pkg = os.path.join(root, "src", "lipidflow")
+    h = hashlib.sha1()
+    for dirpath, dirnames, filenames in sorted(os.walk(pkg)):
+        dirnames.sort()
+        for name in sorted(filenames):
+            if name.endswith(".py"):
+                path = os.path.join(dirpath, name)
+                h.update(os.path.relpath(path, pkg).encode())
+                with open(path, "rb") as fh:
+                    h.update(fh.read())
+    out = {"src_sha1": h.hexdigest()[:10], "commit": "?", "dirty": []}
     try:
-        rev = subprocess.run(["git", "-C", root, "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--", "src"], capture_output=True,
-                               text=True).stdout.split("\n")
-        dirty = [ln[3:] for ln in dirty if ln.strip()]
-        return f"{rev or '?'}" + (f" + uncommitted: {', '.join(dirty)}" if dirty else " (clean src)")
+        out["commit"] = subprocess.run(["git", "-C", root, "rev-parse", "--short", "HEAD"], capture_output=True,
+                                       text=True).stdout.strip() or "?"
+        lines = subprocess.run(["git", "-C", root, "status", "--porcelain", "--", "src"], capture_output=True,
+                               text=True).stdout.splitlines()
+        out["dirty"] = [ln[3:] for ln in lines if ln.strip()]
     except OSError:
-        return "unknown"
+        pass
+    return out
+
+
+def _describe_source(st: dict) -> str:
+    return (f"commit {st['commit']}" + (f" + uncommitted {', '.join(st['dirty'])}" if st["dirty"] else " (clean src)")
+            + f", src hash {st['src_sha1']}")
 
 
 def report(results: list[dict]) -> None:
     th = results[0]["threads"]
-    print(f"\nsource: {_source_state()}")
+    states = {r["source"]["src_sha1"] for r in results}
+    if len(states) == 1:
+        print(f"\nsource: {_describe_source(results[0]['source'])}")
+    else:
+        print("\nWARNING: src/ changed during the run; the rows measure different code:")
+        for r in results:
+            print(f"  maxh {r['maxh']:g}: {_describe_source(r['source'])}")
     env = ", ".join(f"{k}={v if v is not None else 'unset'}" for k, v in th["env"].items())
     print(f"\nthreads: ngsolve TaskManager {th['taskmanager_threads']} (outside TaskManager "
           f"{th['ngsolve_default_threads']}); MKL max threads {th['mkl_max_threads']} via {th['mkl_source']}; "

@@ -31,7 +31,8 @@ class DistributionalGaussCurvature:
     quadrature.
     """
 
-    def __init__(self, surface: Surface, space: ngs.FESpace | None = None, order: int = 16):
+    def __init__(self, surface: Surface, space: ngs.FESpace | None = None, order: int = 16, edge_order: int = 16,
+                 mass_order: int = 12, inverse: str = "pardiso"):
         self.surface = surface
         mesh = surface.mesh
         self.space = space if space is not None else ngs.H1(mesh, order=2)
@@ -43,13 +44,16 @@ class DistributionalGaussCurvature:
         edge_curv = ngs.specialcf.EdgeCurvature(3)  # ∇_t t
         vt = ngs.specialcf.VertexTangentialVectors(3)
         vt1, vt2 = vt[:, 0], vt[:, 1]
+        # K_T is rational on curved elements: a high order keeps ∫K_h = 4π to ~1e-8 even on coarse meshes
         rule = {ngs.ET.TRIG: ngs.IntegrationRule(ngs.ET.TRIG, order)}
-        erule = {ngs.ET.SEGM: ngs.IntegrationRule(ngs.ET.SEGM, order)}
+        erule = {ngs.ET.SEGM: ngs.IntegrationRule(ngs.ET.SEGM, edge_order)}
         self.f = ngs.LinearForm(self.space)
-        self.f += elementwise_gauss_curvature(surface) * v * ngs.ds(intrules=rule)
-        self.f += -ngs.InnerProduct(mu, edge_curv) * v * ngs.ds(element_boundary=True, intrules=erule)
+        self.f += (elementwise_gauss_curvature(surface) * v).Compile() * ngs.ds(intrules=rule)
+        self.f += (-ngs.InnerProduct(mu, edge_curv) * v).Compile() * ngs.ds(element_boundary=True, intrules=erule)
         self.f += -ngs.acos(ngs.InnerProduct(vt1, vt2)) * v * ngs.ds(element_vb=ngs.BBND)
-        self.m = ngs.BilinearForm(u * v * ngs.ds(intrules=rule))
+        mrule = {ngs.ET.TRIG: ngs.IntegrationRule(ngs.ET.TRIG, mass_order)}
+        self.m = ngs.BilinearForm(u * v * ngs.ds(intrules=mrule))
+        self.inverse = inverse
         self.nv = mesh.nv
 
     def update(self) -> ngs.GridFunction:
@@ -59,5 +63,5 @@ class DistributionalGaussCurvature:
             self.m.Assemble()
             vec = self.f.vec.FV().NumPy()
             vec[: self.nv] += 2 * math.pi  # vertex hat functions are the first nv DOFs: Σ_V 2π ψ(V)
-            self.K.vec.data = self.m.mat.Inverse(self.space.FreeDofs(), inverse="sparsecholesky") * self.f.vec
+            self.K.vec.data = self.m.mat.Inverse(self.space.FreeDofs(), inverse=self.inverse) * self.f.vec
         return self.K

@@ -70,9 +70,10 @@ class ALEStepper:
         self.has_beta = isinstance(model, OrderParameterModel)
         self.beta = ngs.GridFunction(self.Ss, "beta")     # β^{n+1} during a step, β^n between steps
         self.beta.Set(2.0 / 3.0, definedon=mesh.Boundaries(".*"))
-        self.gauss = DistributionalGaussCurvature(surface, self.Ss)   # K_h (Gauss–Bonnet consistent)
         self.beta_rate = 0.0
+        self.gauss = None
         if self.has_beta:
+            self.gauss = DistributionalGaussCurvature(surface, self.Ss)   # K_h (Gauss–Bonnet consistent)
             from .molecular import MolecularStep
 
             self.molecular = MolecularStep(self, iterations=beta_iterations)
@@ -84,7 +85,8 @@ class ALEStepper:
     def fields(self, V, H) -> Fields:
         s = self.surface
         beta = self.beta if self.has_beta else 2.0 / 3.0
-        return Fields(V=V, H=H, nu=s.normal, P=s.projection, II=s.shape_operator, beta=beta, K=self.gauss.K)
+        K = self.gauss.K if self.gauss is not None else None
+        return Fields(V=V, H=H, nu=s.normal, P=s.projection, II=s.shape_operator, beta=beta, K=K)
 
     def _build_forms(self):
         s, m, tau = self.surface, self.model, self.tau
@@ -172,7 +174,8 @@ class ALEStepper:
         self.dn.vec[:] = 0.0
         self.Hn.vec.data = H0.vec
         self.beta.Set(beta, definedon=self.mesh.Boundaries(".*"))
-        self.gauss.update()
+        if self.gauss is not None:
+            self.gauss.update()
         self.A0 = self.surface.area()
 
     def step(self) -> StepTimings:
@@ -208,7 +211,8 @@ class ALEStepper:
             self.dissipation += self.molecular.rate_dissipation()
             self.molecular.accept()
         s.move(self.d.vec)
-        self.gauss.update()  # K_h^{n+1}: for the diagnostics and the next β-step
+        if self.gauss is not None:
+            self.gauss.update()  # K_h^{n+1}: for the diagnostics and the next β-step
         self.Vn.vec.data = self.V.vec
         self.dn.vec.data = self.d.vec
         self.Hn.vec.data = self.H.vec

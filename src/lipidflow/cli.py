@@ -35,32 +35,33 @@ def run(config: ConfigArg,
         out: Annotated[Optional[Path], typer.Option(help="output folder (default: runs/<config name>)")] = None,
         set_: SetOpt = None,
         force: Annotated[bool, typer.Option("--force", help="overwrite a non-empty output folder")] = False,
+        resume: Annotated[bool, typer.Option("--resume", help="continue from the checkpoint in the output folder")] = False,
         quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False) -> None:
-    """Run a simulation; writes config.toml, energy.csv, energy.png, paraview/fields.pvd, summary.json."""
+    """Run a simulation; writes config.toml, energy.csv, energy.png, paraview/fields.pvd, summary.json and
+    checkpoint.npz. SIGINT/SIGTERM finish the current step, checkpoint and exit 130; --resume continues."""
     from .config import ConfigError, load_config
     from .simulation import RunFailed, Simulation, prepare_output
 
     try:
         cfg = load_config(config, set_ or [])
         out = out or Path("runs") / config.stem
-        if out.exists() and any(out.iterdir()) and not force:  # fail before any expensive set-up
-            raise ConfigError(f"output directory '{out}' exists and is not empty (use --force to overwrite)")
-        sim = Simulation(cfg, out, progress=not quiet and sys.stderr.isatty())
-        prepare_output(out, force)
+        if resume and force:
+            raise ConfigError("--resume and --force exclude each other")
+        if not resume and out.exists() and any(out.iterdir()) and not force:  # before any expensive set-up
+            raise ConfigError(f"output directory '{out}' exists and is not empty (use --force to overwrite, "
+                              "--resume to continue)")
+        sim = Simulation(cfg, out, progress=not quiet and sys.stderr.isatty(), resume=resume)
+        if not resume:
+            prepare_output(out, force)
     except ConfigError as exc:
         _fail(str(exc), EXIT_BAD_INPUT)
-    import signal
-
-    def _terminate(signum, frame):  # SIGTERM (e.g. a batch scheduler) ends the run like Ctrl-C
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, _terminate)
     try:
         summary = sim.run()
     except RunFailed as exc:
         _fail(f"run failed: {exc} (outputs so far kept in '{out}')", EXIT_RUN_FAILED)
     except KeyboardInterrupt:
-        _fail(f"interrupted; outputs so far kept in '{out}'", EXIT_INTERRUPTED)
+        _fail(f"interrupted ({sim.summary.get('message', '')}); outputs and checkpoint kept in '{out}'",
+              EXIT_INTERRUPTED)
     typer.echo(f"finished: {summary['steps']} steps to t={summary['t']:.6g} in {summary['wall_time_s']:.1f} s; "
                f"U_H={summary['U_H']:.5g}, area drift {summary['area_drift']:.2e}, "
                f"R_eq={summary['radius_equivalent']:.5f}  -> {out}")
@@ -100,6 +101,113 @@ def _version(version: Annotated[bool, typer.Option("--version", help="print the 
     if version:
         typer.echo(__version__)
         raise typer.Exit(0)
+
+
+# ---------------------------------------------------------------------------------------- lipidflow figure
+figure_app = typer.Typer(no_args_is_help=True,
+                         help="Reproduce the paper's figures headless: results, double-well, ldg-density.")
+app.add_typer(figure_app, name="figure")
+
+FigOutOpt = Annotated[Path, typer.Option(help="output folder")]
+FigForceOpt = Annotated[bool, typer.Option("--force", help="overwrite existing figure files")]
+
+
+@figure_app.command("results")
+def figure_results_cmd(
+        preset: Annotated[str, typer.Option(help="demo (maxh 0.3, dt 1e-2: <= 10 min on 2 cores) | paper (maxh 0.1, "
+                                                 "dt 1e-3, t_end 10: many hours)")] = "demo",
+        out: Annotated[Optional[Path], typer.Option(help="folder of the four runs and the figure "
+                                                         "(default: runs/fig_results_<preset>)")] = None,
+        maxh: Annotated[Optional[float], typer.Option(help="mesh size instead of the preset's")] = None,
+        dt: Annotated[Optional[float], typer.Option(help="time step instead of the preset's")] = None,
+        t_end: Annotated[Optional[float], typer.Option("--t-end", help="end time of all four runs instead of the "
+                                                                       "preset's")] = None,
+        set_: SetOpt = None,
+        jobs: Annotated[int, typer.Option(min=1, help="runs at a time, each in its own process")] = 2,
+        force: Annotated[bool, typer.Option("--force", help="overwrite the figure; rerun run folders holding an "
+                                                            "unfinished run or one with another config")] = False,
+        quiet: Annotated[bool, typer.Option("--quiet", help="no progress lines")] = False) -> None:
+    """Fig. results: run (or reuse) BE, NSH H0=0, LH, NSH H0=-1.77 on the perturbed sphere; draw fig_results.png/.pdf.
+
+    Snapshots at the first steps where U_H falls to 17, 11.5, 10 (to the nearest step), initial and final.
+    """
+    from .config import ConfigError
+    from .figures import figure_results
+    from .simulation import RunFailed
+
+    out = out or Path("runs") / f"fig_results_{preset}"
+    echo = (lambda _m: None) if quiet else (lambda m: typer.echo(m, err=True))
+    try:
+        res = figure_results(out, preset, force=force, jobs=jobs, maxh=maxh, dt=dt, t_end=t_end,
+                             overrides=set_ or [], echo=echo)
+    except ConfigError as exc:
+        _fail(str(exc), EXIT_BAD_INPUT)
+    except RunFailed as exc:
+        _fail(f"run failed: {exc} (outputs so far kept in '{out}')", EXIT_RUN_FAILED)
+    except KeyboardInterrupt:
+        _fail(f"interrupted; outputs so far kept in '{out}'", EXIT_INTERRUPTED)
+    for name, s in res["runs"].items():
+        beta = f", beta in [{s['beta_min']:.4f}, {s['beta_max']:.4f}]" if "beta_min" in s else ""
+        typer.echo(f"{name}: {res['plan'][name]}, t={s['t']:.4g}, U_H={s['U_H']:.5g}, "
+                   f"R_eq={s['radius_equivalent']:.5f}{beta}")
+    typer.echo(f"figure: {res['figure'][0]} (+ .pdf) in {res['wall_time_s']:.0f} s")
+
+
+@figure_app.command("double-well")
+def figure_double_well_cmd(out: FigOutOpt = Path("runs/figures"), force: FigForceOpt = False) -> None:
+    """Fig. DW: the double-well potential f(beta) of eq. DW; writes fig_double_well.png/.pdf."""
+    from .config import ConfigError
+    from .figures import figure_double_well
+
+    try:
+        paths = figure_double_well(out, force=force)
+    except ConfigError as exc:
+        _fail(str(exc), EXIT_BAD_INPUT)
+    typer.echo(f"figure: {paths[0]} (+ .pdf)")
+
+
+@figure_app.command("ldg-density")
+def figure_ldg_density_cmd(out: FigOutOpt = Path("runs/figures"), force: FigForceOpt = False) -> None:
+    """Fig. LdGInBetaAndH: the energy density of eq. LdGReduced__hatH0_equals_0; writes fig_ldg_density.png/.pdf."""
+    from .config import ConfigError
+    from .figures import figure_ldg_density
+
+    try:
+        paths = figure_ldg_density(out, force=force)
+    except ConfigError as exc:
+        _fail(str(exc), EXIT_BAD_INPUT)
+    typer.echo(f"figure: {paths[0]} (+ .pdf)")
+
+
+@app.command()
+def sweep(sweep_file: Annotated[Path, typer.Argument(help="sweep TOML file: base = \"case.toml\" and a [sweep] "
+                                                           "table of lists under quoted dotted keys",
+                                                      show_default=False)],
+          out: Annotated[Optional[Path], typer.Option(help="output folder (default: runs/<sweep name>)")] = None,
+          workers: Annotated[Optional[int], typer.Option(help="LocalCluster worker processes, one run each "
+                                                              "(default: fitted to the machine)")] = None,
+          scheduler: Annotated[Optional[str], typer.Option(help="address of an existing dask scheduler")] = None,
+          force: Annotated[bool, typer.Option("--force", help="delete a non-empty output folder and start over")
+                           ] = False,
+          retry_failed: Annotated[bool, typer.Option("--retry-failed", help="rerun failed runs from scratch")
+                                  ] = False) -> None:
+    """Run a parameter sweep (Cartesian product) on dask.distributed; writes one folder per run and sweep.csv.
+
+    Running the same sweep into the same --out again resumes it: finished runs are skipped, interrupted ones
+    continued. Exit 0 if all runs finished, 3 if any failed, 2 for bad input (nothing written), 130 interrupted.
+    """
+    from .config import ConfigError
+    from .sweep import load_sweep, run_sweep
+
+    try:
+        spec = load_sweep(sweep_file)
+        out = out or Path("runs") / sweep_file.stem
+        code = run_sweep(spec, out, workers=workers, scheduler=scheduler, force=force, retry_failed=retry_failed)
+    except ConfigError as exc:
+        _fail(str(exc), EXIT_BAD_INPUT)
+    if code in (0, EXIT_RUN_FAILED):
+        typer.echo(f"sweep {'finished' if code == 0 else 'done with failures'}: see {out / 'sweep.csv'}")
+    raise typer.Exit(code)
 
 
 def main() -> None:

@@ -148,11 +148,14 @@ class InitialConfig(_Strict):
 
 
 class TimeConfig(_Strict):
-    """``[time]``: constant step τ up to t_end (or max_steps)."""
+    """``[time]``: step τ up to t_end (or max_steps); on_failure = "halve_dt" retries a failed step with τ/2
+    (at most max_halvings times in a run) and keeps the smaller τ."""
 
     dt: Annotated[float, Field(gt=0, le=1.0)] = 1e-3
     t_end: NonNegative = 10.0
     max_steps: Annotated[int, Field(ge=0)] | None = None
+    on_failure: Literal["stop", "halve_dt"] = "stop"
+    max_halvings: Annotated[int, Field(ge=1, le=20)] = 4
 
 
 class OutputConfig(_Strict):
@@ -161,6 +164,7 @@ class OutputConfig(_Strict):
     csv_every: Annotated[int, Field(ge=1)] = 1
     vtk_every: Annotated[int, Field(ge=0)] = 50
     vtk_subdivision: Annotated[int, Field(ge=0, le=4)] = 1
+    checkpoint_every: Annotated[int, Field(ge=0)] = 100
     plot: bool = True
 
 
@@ -170,6 +174,7 @@ class SolverConfig(_Strict):
     inverse: Literal["pardiso", "umfpack", "sparsecholesky"] = "pardiso"
     area_correction: bool = True
     beta_iterations: Annotated[int, Field(ge=1, le=20)] = 1
+    min_angle_deg: Annotated[float, Field(ge=0, lt=60)] = 1.0
 
 
 class MetaConfig(_Strict):

@@ -40,17 +40,31 @@ def write_json(path: Path, data: dict) -> None:
 
 
 class EnergyCSV:
-    """``energy.csv``: one row per logged step, flushed at once (a crash loses at most the current row)."""
+    """A CSV log (``energy.csv``, ``timings.csv``): one row per logged step, flushed at once.
 
-    def __init__(self, path: Path, columns: list[str]):
+    ``resume_after=n`` keeps the existing rows with step ≤ n (rewritten atomically: a partial last line
+    from a kill is dropped) and appends after them.
+    """
+
+    def __init__(self, path: Path, columns: list[str], resume_after: int | None = None):
         self.path, self.columns = Path(path), columns
-        self._fh = open(self.path, "w", newline="")
-        self._w = csv.DictWriter(self._fh, fieldnames=columns, extrasaction="ignore")
-        self._w.writeheader()
-        self._fh.flush()
+        keep: list[dict] = []
+        if resume_after is not None and self.path.is_file():
+            with open(self.path, newline="") as fh:
+                keep = [r for r in csv.DictReader(fh) if r.get("step", "").isdigit() and int(r["step"]) <= resume_after]
+        import io
+
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
+        w.writeheader()
+        for r in keep:
+            w.writerow(r)
+        atomic_write_text(self.path, buf.getvalue())
+        self._fh = open(self.path, "a", newline="")
+        self._w = csv.DictWriter(self._fh, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
 
     def write(self, row: dict) -> None:
-        self._w.writerow({k: (f"{v:.12g}" if isinstance(v, float) else v) for k, v in row.items()})
+        self._w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
         self._fh.flush()
 
     def close(self) -> None:
@@ -58,17 +72,32 @@ class EnergyCSV:
 
 
 class VTKSeries:
-    """ParaView series ``fields.pvd`` + ``fields_step*.vtu`` of V, p̃, H on the deformed surface (curved cells)."""
+    """ParaView series ``fields.pvd`` + ``fields_<step>.vtu`` of V, p̃, H (β, K_h) on the deformed surface.
 
-    def __init__(self, mesh, fields: dict, folder: Path, subdivision: int = 1):
-        folder.mkdir(parents=True, exist_ok=True)
-        self.vtk = ngs.VTKOutput(mesh, coefs=list(fields.values()), names=list(fields.keys()),
-                                 filename=str(folder / "fields"), subdivision=subdivision)
-        self.frames = 0
+    Each frame is written under a temporary name and renamed; the .pvd index is rewritten atomically, so a
+    kill never leaves a broken series, and a resumed run continues it.
+    """
 
-    def write(self, t: float) -> None:
-        self.vtk.Do(time=t, vb=ngs.BND)
-        self.frames += 1
+    def __init__(self, mesh, fields: dict, folder: Path, subdivision: int = 1, frames=None):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.mesh, self.fields, self.subdivision = mesh, fields, subdivision
+        self.frames: list[tuple[float, str]] = [tuple(f) for f in (frames or [])]
+        keep = {name for _, name in self.frames}
+        for f in self.folder.glob("fields_*.vtu"):  # frames past the checkpoint of a resumed run
+            if f.name not in keep:
+                f.unlink()
+
+    def write(self, t: float, step: int) -> None:
+        name = f"fields_{step:07d}"
+        tmp = self.folder / f".tmp_{name}"
+        ngs.VTKOutput(self.mesh, coefs=list(self.fields.values()), names=list(self.fields.keys()),
+                      filename=str(tmp), subdivision=self.subdivision).Do(vb=ngs.BND)
+        os.replace(self.folder / f".tmp_{name}.vtu", self.folder / f"{name}.vtu")
+        self.frames.append((t, f"{name}.vtu"))
+        body = "".join(f'<DataSet timestep="{tt!r}" file="{fn}"/>\n' for tt, fn in self.frames)
+        atomic_write_text(self.folder / "fields.pvd", '<?xml version="1.0"?>\n<VTKFile type="Collection" '
+                          f'version="0.1">\n<Collection>\n{body}</Collection>\n</VTKFile>\n')
 
 
 def plot_energy(csv_path: Path, png_path: Path, title: str = "") -> None:
@@ -79,7 +108,8 @@ def plot_energy(csv_path: Path, png_path: Path, title: str = "") -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    rows = list(csv.DictReader(open(csv_path)))
+    with open(csv_path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
     if len(rows) < 2:
         return
     t = np.array([float(r["t"]) for r in rows])

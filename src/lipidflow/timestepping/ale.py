@@ -51,6 +51,7 @@ class ALEStepper:
         self.inverse = inverse
         self.area_correction = area_correction
         self.tau = ngs.Parameter(dt)
+        self.tau_prev = ngs.Parameter(dt)  # τ of the previous step: V_o^n = d^n/τ_{n−1} (NUMERICS.md §12)
         self.area_rate = ngs.Parameter(0.0)  # (A₀ − Aⁿ)/(τ Aⁿ)
         bnd = mesh.Boundaries(".*")
         self.Xs = ngs.VectorH1(mesh, order=2)
@@ -98,7 +99,7 @@ class ALEStepper:
         nu = f.nu
         dS = s.ds(QUAD_ORDER)
         GW, nW = G(W), n_of(W, nu)
-        w = self.Vn - self.dn / tau
+        w = self.Vn - self.dn / self.tau_prev
         # one integrator per term: NGSolve assembles small compiled integrands ~3x faster than one big sum
         lhs = [p * div_C(W) + div_C(V) * q]
         rhs = [-div_C(Y) + self.area_rate * q]
@@ -217,10 +218,46 @@ class ALEStepper:
         self.dn.vec.data = self.d.vec
         self.Hn.vec.data = self.H.vec
         self.pn.vec.data = self.p.vec
+        self.tau_prev.Set(self.dt)
         self.step_count += 1
         t4 = time.perf_counter()
         return StepTimings(assembly=t1 - t0, factorization=t2 - t1, solve=t3 - t2,
                            total=t4 - t0 + extras.get("t_beta", 0.0), extras=extras)
+
+    # ------------------------------------------------------------------ state I/O
+    def state_arrays(self) -> dict:
+        """Everything a restart needs, as numpy copies of DOF vectors (lifted fields, geometry)."""
+        import numpy as np
+
+        out = {name: np.array(gf.vec.FV().NumPy()) for name, gf in self._state_fields().items()}
+        out["scalars"] = np.array([self.A0, self.tau.Get(), self.tau_prev.Get(), float(self.step_count),
+                                   float(getattr(self, "dissipation", 0.0))])
+        return out
+
+    def load_state(self, arrays: dict) -> None:
+        """Inverse of ``state_arrays`` (bitwise): geometry, V^n, d^n, H^n, p̃^n, β^n, then K_h."""
+        fields = self._state_fields()
+        self.mesh.UnsetDeformation()
+        for name, gf in fields.items():
+            vec = arrays[name]
+            if vec.shape != gf.vec.FV().NumPy().shape:
+                raise ValueError(f"checkpoint field '{name}' has {vec.size} DOFs, this mesh {len(gf.vec)}")
+            gf.vec.FV().NumPy()[:] = vec
+        self.mesh.SetDeformation(self.surface.displacement)
+        A0, tau, tau_prev, steps, diss = arrays["scalars"]
+        self.A0 = float(A0)
+        self.tau.Set(float(tau))
+        self.tau_prev.Set(float(tau_prev))
+        self.step_count = int(steps)
+        self.dissipation = float(diss)
+        if self.gauss is not None:
+            self.gauss.update()
+
+    def _state_fields(self) -> dict:
+        f = {"displacement": self.surface.displacement, "V": self.Vn, "d": self.dn, "H": self.Hn, "p": self.pn}
+        if self.has_beta:
+            f["beta"] = self.beta
+        return f
 
     def dissipation_rate(self) -> float:
         """D = Σ_dissipative (σ(V), G(V)) + (η(V), n(V)) (paper, section energy_rate), V = V^{n+1} on Γ_h^n."""

@@ -25,7 +25,7 @@ class MolecularStep:
         self.beta_n = ngs.GridFunction(Ss, "beta_n")      # β^n
         self.beta_lag = ngs.GridFunction(Ss, "beta_lag")  # β^* of the Picard iteration
         tau, m, L = stepper.tau, model.m_beta, model.L
-        self.w = stepper.Vn - stepper.dn / tau
+        self.w = stepper.Vn - stepper.dn / stepper.tau_prev
         b, psi = Ss.TnT()
         g = model.molecular_g(self.beta_lag, stepper.Hn, stepper.gauss.K)
         dS = s.ds(order)

@@ -1,0 +1,139 @@
+"""Checkpoint/restart (issue 5.1): an interrupted and resumed run reproduces the uninterrupted one bit for bit;
+SIGTERM checkpoints and exits 130; failure handling (issue 5.2)."""
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from lipidflow.cli import app
+from lipidflow.io.checkpoint import load_checkpoint
+
+runner = CliRunner()
+
+CASE = """
+[surface]
+shape = "sphere"
+maxh = 0.45
+perturbation = [ {{ l = 3, m = 2, amplitude = 0.2 }} ]
+[model]
+name = "{model}"
+[time]
+dt = 1e-2
+t_end = {t_end}
+[output]
+vtk_every = 4
+checkpoint_every = 3
+"""
+
+
+def _case(tmp_path, model="lh", t_end=0.08):
+    p = tmp_path / f"{model}.toml"
+    p.write_text(CASE.format(model=model, t_end=t_end))
+    return p
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "lipidflow", "run", *map(str, args), "--quiet"],
+                          capture_output=True, text=True, timeout=600)
+
+
+@pytest.mark.parametrize("model", ["nsh", "lh"])
+def test_interrupted_and_resumed_run_is_bitwise_identical(tmp_path, model):
+    case = _case(tmp_path, model)
+    ref, part = tmp_path / "ref", tmp_path / "part"
+    assert _run(case, "--out", ref).returncode == 0
+    # stop after 5 steps (a checkpoint is written on exit), then resume to t_end
+    assert _run(case, "--out", part, "--set", "time.max_steps=5").returncode == 0
+    assert json.loads((part / "summary.json").read_text())["steps"] == 5
+    res = _run(case, "--out", part, "--resume")
+    assert res.returncode == 0, res.stderr
+    assert (part / "energy.csv").read_text() == (ref / "energy.csv").read_text()
+    a, ma = load_checkpoint(ref)
+    b, mb = load_checkpoint(part)
+    assert ma["step"] == mb["step"] == 8
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k
+    # the series has every frame of the uninterrupted run (plus the frame written where the first part stopped)
+    assert {p.name for p in (ref / "paraview").glob("*.vtu")} <= {p.name for p in (part / "paraview").glob("*.vtu")}
+    assert (part / "paraview" / "fields.pvd").read_text().count("<DataSet") == len(list((part / "paraview").glob("*.vtu")))
+
+
+def test_sigterm_checkpoints_marks_interrupted_and_resumes(tmp_path):
+    case = _case(tmp_path, "nsh", t_end=3.0)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "lipidflow", "run", str(case), "--out", str(out), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        f = out / "energy.csv"
+        if f.is_file() and len(f.read_text().splitlines()) >= 5:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted" and "SIGTERM" in s["message"]
+    _, meta = load_checkpoint(out)
+    assert meta["step"] == s["steps"] >= 4
+    rows = (out / "energy.csv").read_text().splitlines()
+    assert len(rows) == s["steps"] + 2  # header + steps 0..n: nothing lost, nothing half-written
+    res = _run(case, "--out", out, "--resume", "--set", "time.t_end=0.1")
+    assert res.returncode == 0, res.stderr
+    assert json.loads((out / "summary.json").read_text())["status"] == "finished"
+
+
+def test_resume_errors_are_input_errors(tmp_path):
+    case = _case(tmp_path, "nsh", t_end=0.02)
+    res = runner.invoke(app, ["run", str(case), "--out", str(tmp_path / "none"), "--resume"])
+    assert res.exit_code == 2 and "no checkpoint" in res.stderr and not (tmp_path / "none").exists()
+    out = tmp_path / "out"
+    assert runner.invoke(app, ["run", str(case), "--out", str(out)]).exit_code == 0
+    res = runner.invoke(app, ["run", str(case), "--out", str(out), "--resume", "--set", "model.kappa=0.3"])
+    assert res.exit_code == 2 and "another config" in res.stderr and "model.kappa" in res.stderr
+    before = (out / "energy.csv").read_text()
+    res = runner.invoke(app, ["run", str(case), "--out", str(out), "--resume", "--force"])
+    assert res.exit_code == 2
+    assert (out / "energy.csv").read_text() == before
+
+
+def test_failure_keeps_last_checkpoint_and_halve_dt_recovers(tmp_path, monkeypatch):
+    from lipidflow.timestepping import ale
+
+    real_step = ale.ALEStepper.step
+    calls = {"n": 0}
+
+    def flaky(self):  # fail every step with dt > 6e-3 after step 4: halving once recovers
+        calls["n"] += 1
+        if self.step_count >= 4 and self.dt > 6e-3:
+            raise ale.SolveError("factorisation failed: injected")
+        return real_step(self)
+
+    monkeypatch.setattr(ale.ALEStepper, "step", flaky)
+    case = _case(tmp_path, "nsh", t_end=0.08)
+    out = tmp_path / "stop"
+    res = runner.invoke(app, ["run", str(case), "--out", str(out)])
+    assert res.exit_code == 3 and "step 5" in res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "failed" and s["steps"] == 4
+    _, meta = load_checkpoint(out)
+    assert meta["step"] == 3  # the last good periodic checkpoint is kept
+    out2 = tmp_path / "halve"
+    res = runner.invoke(app, ["run", str(case), "--out", str(out2), "--set", "time.on_failure=halve_dt"])
+    assert res.exit_code == 0, res.stderr
+    s = json.loads((out2 / "summary.json").read_text())
+    assert s["status"] == "finished" and s["dt_halvings"] == 1 and s["dt_final"] == pytest.approx(5e-3)
+    assert s["t"] == pytest.approx(0.08)
+    assert "retrying with dt=0.005" in (out2 / "run.log").read_text()
+
+
+def test_mesh_quality_bound_is_a_failure(tmp_path):
+    case = _case(tmp_path, "nsh", t_end=0.02)
+    res = runner.invoke(app, ["run", str(case), "--out", str(tmp_path / "o"), "--set", "solver.min_angle_deg=59"])
+    assert res.exit_code == 3 and "solver.min_angle_deg" in res.stderr

@@ -516,7 +516,7 @@ def _connect(scheduler: str | None, workers: int | None, n_runs: int):
         return client, None, use_res, desc
     n, threads = fit_cluster(workers, n_runs)
     cluster = LocalCluster(n_workers=n, threads_per_worker=threads, processes=True, resources={RESOURCE: 1},
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=None, silence_logs=logging.CRITICAL)  # runs log to OUT/logs
     client = Client(cluster)
     return client, cluster, True, f"LocalCluster {n} worker(s) x {threads} thread(s)"
 
@@ -606,12 +606,11 @@ def _execute(client, spec: SweepSpec, out: Path, table: _Table, todo, use_res: b
                     table.write()
                     show.finished(r.name, status, reason)
                 if pending and not done:
-                    show.running(_count_running(client, pending))
+                    show.running(_count_running(client, pending, use_res))
                     time.sleep(0.5)
     except KeyboardInterrupt:
-        running = _running_keys(client, pending)
-        for f, r in pending.items():
-            if f.key in running:
+        for r in pending.values():
+            if (out / r.name).exists():  # started (its simulation gets SIGTERM and checkpoints)
                 table.set(r.name, "interrupted", "sweep interrupted", _read_summary(out / r.name))
         table.write()
         for f in pending:
@@ -649,16 +648,16 @@ def _outcome(f) -> tuple[str, str, dict]:
     return "failed", res["reason"], summary
 
 
-def _running_keys(client, pending) -> set:
+def _count_running(client, pending, use_res: bool) -> int:
+    """Runs being executed: our tasks processing on a worker, at most the workers' simulation slots."""
     try:
-        return {k for keys in client.processing().values() for k in keys}
-    except Exception:  # noqa: BLE001 - scheduler unreachable
-        return set()
-
-
-def _count_running(client, pending) -> int:
-    keys = _running_keys(client, pending)
-    return sum(f.key in keys for f in pending)
+        keys = {k for ks in client.processing().values() for k in ks}
+        workers = client.scheduler_info(n_workers=-1)["workers"].values()
+    except Exception:  # noqa: BLE001 - scheduler unreachable, another dask version
+        return 0
+    slots = sum(int((w.get("resources") or {}).get(RESOURCE, 0)) if use_res else int(w.get("nthreads", 1))
+                for w in workers)
+    return min(sum(f.key in keys for f in pending), slots)
 
 
 class _Progress:
@@ -675,7 +674,8 @@ class _Progress:
 
             self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
                                 TextColumn("done, {task.fields[running]} running, {task.fields[failed]} failed"),
-                                TimeElapsedColumn(), console=Console(stderr=True), transient=False)
+                                TimeElapsedColumn(), console=Console(stderr=True), transient=False,
+                                refresh_per_second=2)
             self.bar.__enter__()
             self.task = self.bar.add_task("sweep", total=self.total, completed=self.done, running=0,
                                           failed=self.failed)

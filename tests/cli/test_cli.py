@@ -161,3 +161,71 @@ def test_order_parameter_run_writes_beta(tmp_path, name):
     assert "beta" in (out / "paraview" / "fields_0000000.vtu").read_text(errors="ignore")[:20000]
     s = json.loads((out / "summary.json").read_text())
     assert {"beta_min", "beta_mean", "beta_max"} <= set(s)
+
+
+def _write_mesh(path, points, cells):
+    import meshio
+
+    meshio.write(str(path), meshio.Mesh(points, cells))
+
+
+def _octahedron():
+    import numpy as np
+
+    P = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
+    T = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
+    return P, T
+
+
+def _bad_mesh_files(tmp_path):
+    import numpy as np
+
+    P, T = _octahedron()
+    files = {}
+    (tmp_path / "garbage.stl").write_bytes(b"\x00\x01 not a mesh at all \xff" * 10)
+    files["unreadable"] = ("garbage.stl", "garbage.stl")
+    _write_mesh(tmp_path / "open.obj", P, [("triangle", T[:-1])])
+    files["not closed"] = ("open.obj", "not closed")
+    fin = np.vstack([P, [[1, 1, 1]]])
+    _write_mesh(tmp_path / "fin.obj", fin, [("triangle", np.vstack([T, [[0, 2, 6]]]))])
+    files["not manifold"] = ("fin.obj", "not manifold")
+    # minimal real projective plane: 6 vertices, 10 triangles (non-orientable, closed, manifold)
+    rp2 = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5], [0, 5, 1],
+                    [1, 2, 4], [2, 3, 5], [3, 4, 1], [4, 5, 2], [5, 1, 3]])
+    rng = np.random.default_rng(0)
+    _write_mesh(tmp_path / "rp2.obj", rng.normal(size=(6, 3)), [("triangle", rp2)])
+    files["not orientable"] = ("rp2.obj", "not orientable")
+    cube = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
+    quads = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
+    _write_mesh(tmp_path / "cube.vtu", cube, [("quad", quads)])
+    files["not triangles"] = ("cube.vtu", "only triangles")
+    return files
+
+
+@pytest.mark.parametrize("what", ["unreadable", "not closed", "not manifold", "not orientable", "not triangles"])
+def test_bad_mesh_files(tmp_path, what):
+    fname, needle = _bad_mesh_files(tmp_path)[what]
+    p = tmp_path / "c.toml"
+    p.write_text(f"[surface]\nshape = 'file'\npath = '{fname}'\n")
+    for cmd in (["run", str(p), "--out", str(tmp_path / "out")], ["check", str(p)]):
+        res = runner.invoke(app, cmd)
+        lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+        assert res.exit_code == 2 and len(lines) == 1 and needle in lines[0] and fname in lines[0], res.stderr
+        assert not (tmp_path / "out").exists()
+
+
+def test_good_mesh_file_runs(tmp_path):
+    from scipy.spatial import ConvexHull
+    import numpy as np
+
+    g = (1 + 5**0.5) / 2
+    i = np.arange(200) + 0.5
+    z = 1 - 2 * i / 200
+    P = np.stack([np.sqrt(1 - z**2) * np.cos(2 * np.pi * i / g), np.sqrt(1 - z**2) * np.sin(2 * np.pi * i / g), z], 1)
+    _write_mesh(tmp_path / "ball.stl", P, [("triangle", ConvexHull(P).simplices)])
+    p = tmp_path / "c.toml"
+    p.write_text("[surface]\nshape = 'file'\npath = 'ball.stl'\n[time]\ndt = 1e-2\nt_end = 0.02\n[output]\nvtk_every = 0\n")
+    res = runner.invoke(app, ["run", str(p), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 0, res.stderr
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert abs(s["area_drift"]) < 1e-3 and s["area"] == pytest.approx(4 * np.pi, rel=0.05)

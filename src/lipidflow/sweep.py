@@ -509,8 +509,7 @@ def _connect(scheduler: str | None, workers: int | None, n_runs: int):
             client = Client(scheduler, timeout="15s")
         except (OSError, TimeoutError, ValueError) as exc:
             raise ConfigError(f"--scheduler '{scheduler}': cannot connect ({_one_line(exc, 200)})") from None
-        info = client.scheduler_info()
-        ws = info.get("workers", {}).values()
+        ws = _workers(client)
         use_res = any(RESOURCE in (w.get("resources") or {}) for w in ws)
         desc = f"scheduler {scheduler} ({len(ws)} worker(s){', ' + RESOURCE + ' resource' if use_res else ''})"
         return client, None, use_res, desc
@@ -648,11 +647,19 @@ def _outcome(f) -> tuple[str, str, dict]:
     return "failed", res["reason"], summary
 
 
+def _workers(client) -> list[dict]:
+    try:
+        info = client.scheduler_info(n_workers=-1)
+    except TypeError:  # older distributed: all workers anyway
+        info = client.scheduler_info()
+    return list(info.get("workers", {}).values())
+
+
 def _count_running(client, pending, use_res: bool) -> int:
     """Runs being executed: our tasks processing on a worker, at most the workers' simulation slots."""
     try:
         keys = {k for ks in client.processing().values() for k in ks}
-        workers = client.scheduler_info(n_workers=-1)["workers"].values()
+        workers = _workers(client)
     except Exception:  # noqa: BLE001 - scheduler unreachable, another dask version
         return 0
     slots = sum(int((w.get("resources") or {}).get(RESOURCE, 0)) if use_res else int(w.get("nthreads", 1))

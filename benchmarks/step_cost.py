@@ -30,8 +30,9 @@ How to run
     .venv/bin/python benchmarks/step_cost.py --quick          # the two smallest sizes
     .venv/bin/python benchmarks/step_cost.py --sizes 0.2,0.1 --steps 5 --matrix-check --json out.json
 
-Expected runtime (2 cores, idle machine): --quick about 1 min, full about 10 min (the 200k-DOF size
-dominates; --matrix-check adds a few minutes). Timings are wall-clock and noisy on a shared machine; the
+Expected runtime (2 cores): measured 16 min for the full run and about 1 min for --quick (5 min with
+--matrix-check) on a shared machine at load 6-13; the 200k-DOF size takes 60-70 % of it, and --matrix-check
+adds about 5 min to the full run. Timings are wall-clock and noisy on a shared machine; the
 fill / memory figures are not.
 """
 from __future__ import annotations
@@ -372,7 +373,7 @@ def report(results: list[dict]) -> None:
     if checks:
         print("\nexplicit zeros in a.mat (product space couples all blocks) and PARDISO without them:")
         hdr = (f"{'ndofs':>8} {'nze':>10} {'nonzeros':>10} {'zero %':>7} {'variant':>14} {'factor s':>9} "
-               f"{'Update s':>9} {'factor nnz':>11} {'MB':>6}")
+               f"{'factor nnz':>11} {'MB':>6}")
         print(hdr)
         print("-" * len(hdr))
         for r in checks:
@@ -385,7 +386,7 @@ def report(results: list[dict]) -> None:
                           " DOFs: minimum-degree fill explodes on the compacted pattern)")
                     continue
                 print(f"{r['ndofs']:>8} {c['nze']:>10} {c['nonzeros']:>10} {100 * (1 - c['nonzeros'] / c['nze']):>6.1f}%"
-                      f" {label:>14} {v['factor_s']:>9.3f} {v.get('update_s', float('nan')):>9.3f} "
+                      f" {label:>14} {v['factor_s']:>9.3f} "
                       f"{v.get('factor_nnz', 0):>11} {v.get('mem_mb', 0):>6.0f}")
             print(f"{'':>8} structurally zero blocks (row-col, unknowns V p H d): {' '.join(c['zero_blocks'])}; "
                   f"CreateFromCOO rebuild {c['rebuild_s']:.2f} s")

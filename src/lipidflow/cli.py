@@ -180,7 +180,7 @@ def figure_ldg_density_cmd(out: FigOutOpt = Path("runs/figures"), force: FigForc
 
 
 @app.command()
-def sweep(sweep_file: Annotated[Path, typer.Argument(help="sweep TOML file: base = \"case.toml\" and a [sweep] "
+def sweep(sweep_file: Annotated[Path, typer.Argument(help="sweep TOML file: base = \"case.toml\" and a \\[sweep] "
                                                            "table of lists under quoted dotted keys",
                                                       show_default=False)],
           out: Annotated[Optional[Path], typer.Option(help="output folder (default: runs/<sweep name>)")] = None,
@@ -193,8 +193,9 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="sweep TOML file: base
                                   ] = False) -> None:
     """Run a parameter sweep (Cartesian product) on dask.distributed; writes one folder per run and sweep.csv.
 
-    Running the same sweep into the same --out again resumes it: finished runs are skipped, interrupted ones
-    continued. Exit 0 if all runs finished, 3 if any failed, 2 for bad input (nothing written), 130 interrupted.
+    The same sweep into the same --out again resumes it (finished runs skipped, interrupted ones continued).
+
+    Exit 0 if all runs finished, 3 if any failed, 2 for bad input (nothing written), 130 interrupted.
     """
     from .config import ConfigError
     from .sweep import load_sweep, run_sweep

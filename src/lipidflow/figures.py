@@ -434,7 +434,10 @@ def run_results(plan: ResultsPlan, jobs: int = 2, echo: Callable[[str], None] | 
         with ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=mp.get_context("spawn")) as pool:
             futures = {}
             try:
-                for name in todo:  # RESULTS_RUNS order: the slower order-parameter runs first
+                # longest first (BE/LH steps cost ~1.5 NSH steps): two workers then finish together
+                todo.sort(key=lambda nm: -_n_steps(plan.configs[nm]) * (1.5 if plan.configs[nm].model.name != "nsh"
+                                                                        else 1.0))
+                for name in todo:
                     futures[pool.submit(_run_one, name, plan.configs[name].model_dump(), str(plan.folder(name)),
                                         threads)] = name
                     echo(f"{name}: queued ({_n_steps(plan.configs[name])} steps)")

@@ -133,6 +133,15 @@ class Simulation:
         import signal
 
         cfg, st, out = self.cfg, self.stepper, self.out
+        # signals are only recorded from here on: the loop stops after a complete step (no torn state)
+        stop = {"signal": None}
+
+        def _graceful(signum, frame):
+            if stop["signal"] is not None:  # second signal: stop now
+                raise KeyboardInterrupt
+            stop["signal"] = signal.Signals(signum).name
+
+        old = {sig: signal.signal(sig, _graceful) for sig in (signal.SIGINT, signal.SIGTERM)}
         self._t0_wall, self._wall_offset = time.perf_counter(), 0.0
         resume_step = None
         if self.checkpoint_meta is not None:
@@ -164,14 +173,6 @@ class Simulation:
         self._summary("running", n, t, diag)
         t_end, max_steps = cfg.time.t_end, cfg.time.max_steps
         status, message, exc_out = "finished", "", None
-        stop = {"signal": None}
-
-        def _graceful(signum, frame):
-            if stop["signal"] is not None:  # second signal: stop now
-                raise KeyboardInterrupt
-            stop["signal"] = signal.Signals(signum).name
-
-        old = {sig: signal.signal(sig, _graceful) for sig in (signal.SIGINT, signal.SIGTERM)}
         bar = _Progress(self._estimate_steps(t, st.dt), enabled=self.progress)
         try:
             with bar:

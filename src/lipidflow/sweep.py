@@ -59,7 +59,7 @@ from typing import Any, Callable
 
 from .config import ConfigError, apply_overrides, load_config
 
-__all__ = ["SweepSpec", "SweepRun", "load_sweep", "run_name", "toml_value", "run_sweep", "fit_cluster",
+__all__ = ["SweepSpec", "SweepRun", "load_sweep", "run_name", "toml_value", "run_sweep", "fit_cluster", "run_command",
            "SUMMARY_KEYS", "RESOURCE", "FAIL_MATCH_ENV"]
 
 SUMMARY_KEYS = ("t", "steps", "wall_time_s", "ndofs", "U_H", "E_total", "area", "volume", "radius_equivalent",
@@ -345,6 +345,23 @@ def _stop_previous_attempt(pidfile: Path, rundir: str) -> None:
         pass
 
 
+def run_command(base: str, rundir: str, overrides: list[str], fresh: bool = False) -> list[str]:
+    """``python -m lipidflow run base --out rundir --quiet --set k=v ...`` plus ``--resume`` when ``rundir``
+    holds a checkpoint (and not ``fresh``), else ``--force`` when it holds anything."""
+    rd = Path(rundir)
+    cmd = [sys.executable, "-m", "lipidflow", "run", str(base), "--out", str(rundir), "--quiet"]
+    for o in overrides:
+        cmd += ["--set", o]
+    match = os.environ.get(FAIL_MATCH_ENV)
+    if match and match in rd.name:  # test hook, see the module docstring
+        cmd += ["--set", "solver.inverse=sparsecholesky"]
+    if not fresh and _has_checkpoint(rd):
+        cmd.append("--resume")
+    elif rd.exists() and any(rd.iterdir()):
+        cmd.append("--force")
+    return cmd
+
+
 def run_simulation_task(base: str, rundir: str, overrides: list[str], fresh: bool, logdir: str) -> dict:
     """Dask task: run one simulation as a subprocess; returns {code, reason, summary, command}.
 
@@ -360,16 +377,7 @@ def run_simulation_task(base: str, rundir: str, overrides: list[str], fresh: boo
         with open(logfile, "a") as log:
             log.write(f"=== attempt {datetime.now().isoformat(timespec='seconds')}: already finished, skipped\n")
         return {"code": 0, "reason": "", "summary": summary, "command": ""}
-    cmd = [sys.executable, "-m", "lipidflow", "run", base, "--out", rundir, "--quiet"]
-    for o in overrides:
-        cmd += ["--set", o]
-    match = os.environ.get(FAIL_MATCH_ENV)
-    if match and match in rd.name:  # test hook, see the module docstring
-        cmd += ["--set", "solver.inverse=sparsecholesky"]
-    if not fresh and _has_checkpoint(rd):
-        cmd.append("--resume")
-    elif rd.exists() and any(rd.iterdir()):
-        cmd.append("--force")
+    cmd = run_command(base, rundir, overrides, fresh)
     threads = str(_task_threads())
     env = {**os.environ, "OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads, "OPENBLAS_NUM_THREADS": threads}
     with open(logfile, "a") as log:
@@ -550,7 +558,11 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, schedul
             todo.append((r, False))
     client = cluster = None
     if todo:
-        client, cluster, use_res, desc = _connect(scheduler, workers, len(todo))
+        try:
+            client, cluster, use_res, desc = _connect(scheduler, workers, len(todo))
+        except KeyboardInterrupt:  # while the cluster starts: nothing written yet
+            echo("sweep interrupted before any run started")
+            return EXIT_INTERRUPTED
     try:
         if force and out.exists():
             shutil.rmtree(out)
@@ -697,8 +709,9 @@ class _Progress:
         self.done += 1
         self.failed += status == "failed"
         msg = f"[{self.done}/{self.total}] {name}: {status}" + (f": {reason}" if reason else "")
+        self.n_running = max(0, self.n_running - 1)
         if self.bar:
-            self.bar.update(self.task, completed=self.done, failed=self.failed)
+            self.bar.update(self.task, completed=self.done, failed=self.failed, running=self.n_running)
             self.bar.console.print(msg, highlight=False, markup=False)
         else:
             self.echo(msg)

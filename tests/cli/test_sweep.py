@@ -18,7 +18,9 @@ import pytest
 from typer.testing import CliRunner
 
 from lipidflow.cli import app
-from lipidflow.sweep import FAIL_MATCH_ENV, fit_cluster, run_name, toml_value
+from lipidflow.sweep import FAIL_MATCH_ENV, fit_cluster, load_sweep, run_command, run_name, toml_value
+
+ROOT = Path(__file__).resolve().parents[2]
 
 runner = CliRunner()
 
@@ -63,7 +65,11 @@ def _mtimes(out: Path) -> dict[str, int]:
 
 
 def _kill_worker_mid_run(sweep_pid: int, deadline: float):
-    """SIGKILL the dask worker process running a (non-failing) simulation once that simulation is stepping."""
+    """SIGKILL the dask worker process running a (non-failing) simulation while that simulation runs.
+
+    (Early, in its set-up: a run of 2-3 steps at this resolution may be over within a second on an idle
+    machine. Whether the rescheduled run restarts or resumes is decided by run_command, tested below.)
+    """
     sweep = psutil.Process(sweep_pid)
     while time.monotonic() < deadline and sweep.is_running() and sweep.status() != psutil.STATUS_ZOMBIE:
         try:
@@ -75,7 +81,7 @@ def _kill_worker_mid_run(sweep_pid: int, deadline: float):
                 worker = p.parent()
                 if rundir.name == FAIL_RUN or worker is None or worker.pid == sweep_pid:
                     continue
-                if (rundir / "energy.csv").exists() or time.time() - p.create_time() > 45:  # stepping
+                if time.time() - p.create_time() > 0.5:  # the simulation subprocess is running
                     os.kill(worker.pid, signal.SIGKILL)
                     return rundir.name, worker.pid
         except psutil.Error:
@@ -244,3 +250,24 @@ def test_run_names_and_values_are_stable():
     assert fit_cluster(None, 1, cpus=2) == (1, 1)
     assert fit_cluster(None, 100, cpus=16) == (8, 2)
     assert fit_cluster(3, 100, cpus=12) == (3, 4)
+
+
+def test_example_sweep_is_valid():
+    spec = load_sweep(ROOT / "examples" / "sweep_demo.toml")
+    assert len(spec.runs) == 4 and spec.base == (ROOT / "examples" / "nsh_sym_demo.toml").resolve()
+
+
+def test_run_command_restarts_or_resumes(tmp_path, monkeypatch):
+    monkeypatch.delenv(FAIL_MATCH_ENV, raising=False)
+    rd = tmp_path / "model.kappa=0.1"
+    cmd = run_command("case.toml", str(rd), ["model.kappa=0.1"])
+    assert cmd[1:] == ["-m", "lipidflow", "run", "case.toml", "--out", str(rd), "--quiet", "--set", "model.kappa=0.1"]
+    rd.mkdir()
+    assert run_command("case.toml", str(rd), [])[-1] == "--quiet"  # empty folder: a plain run
+    (rd / "summary.json").write_text('{"status": "running"}')
+    assert run_command("case.toml", str(rd), [])[-1] == "--force"  # partial outputs, no checkpoint: restart
+    (rd / "checkpoint.npz").write_bytes(b"")
+    assert run_command("case.toml", str(rd), [])[-1] == "--resume"  # checkpoint: continue
+    assert run_command("case.toml", str(rd), [], fresh=True)[-1] == "--force"  # --retry-failed: from scratch
+    monkeypatch.setenv(FAIL_MATCH_ENV, "kappa=0.1")
+    assert "solver.inverse=sparsecholesky" in run_command("case.toml", str(rd), [])

@@ -80,6 +80,7 @@ class ALEStepper:
             self.molecular = MolecularStep(self, iterations=beta_iterations)
         self.A0 = surface.area()
         self.step_count = 0
+        self._inv = None
         self._build_forms()
 
     # ------------------------------------------------------------------ forms

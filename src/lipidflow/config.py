@@ -62,15 +62,18 @@ class SurfaceConfig(_Strict):
         return self
 
 
-class NSHModelConfig(_Strict):
-    """``[model]`` for name = "nsh": surface Navier–Stokes–Helfrich (eq. H_R3)."""
-
-    name: Literal["nsh"] = "nsh"
+class _FluidKeys(_Strict):
     immobility: Literal["jaumann", "material"] = "jaumann"
     rho: NonNegative = 1.0
     upsilon: Positive = 1.0
     xi: float = 0.0
     M: NonNegative = 1.0
+
+
+class NSHModelConfig(_FluidKeys):
+    """``[model]`` for name = "nsh": surface Navier–Stokes–Helfrich (eq. H_R3)."""
+
+    name: Literal["nsh"] = "nsh"
     kappa: Positive = 0.2
     H0: float = 0.0
 
@@ -78,14 +81,6 @@ class NSHModelConfig(_Strict):
         from .models.nsh import NSHParams
 
         return NSHParams(**self.model_dump(exclude={"name"}))
-
-
-class _FluidKeys(_Strict):
-    immobility: Literal["jaumann", "material"] = "jaumann"
-    rho: NonNegative = 1.0
-    upsilon: Positive = 1.0
-    xi: float = 0.0
-    M: NonNegative = 1.0
 
 
 class LHModelConfig(_FluidKeys):

@@ -2,37 +2,24 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import ngsolve as ngs
 
 from ..discretization.surface_ops import E, grad_s, n_of
 from .base import Fields, Model, Stress, register_model
+from .parameters import _Fluid
 
 __all__ = ["NSHParams", "Viscous", "Immobility", "HelfrichBending", "SurfaceNavierStokesHelfrich"]
 
 
 @dataclass(frozen=True)
-class NSHParams:
-    """Parameters of eq. H_R3.
+class NSHParams(_Fluid):
+    """Parameters of eq. H_R3: the fluid ones (ρ, υ, ξ, M, Φ: see ``parameters._Fluid``; ρ = 0 is the Stokes
+    limit, ν̃ = υ(1 + ξ/3)² the effective viscosity) plus κ, the bending rigidity, and H0, the spontaneous
+    curvature."""
 
-    rho : ρ, surface density (ρ = 0: Stokes limit). upsilon : υ, viscosity. xi : ξ, anisotropy
-    (effective viscosity ν̃ = υ(1 + ξ/3)²). M : immobility. kappa : κ, bending rigidity.
-    H0 : spontaneous curvature. immobility : the paper's Φ, "material" (δ = 1) or "jaumann" (δ = 0).
-    """
-
-    rho: float = 1.0
-    upsilon: float = 1.0
-    xi: float = 0.0
-    M: float = 1.0
     kappa: float = 0.2
     H0: float = 0.0
-    immobility: Literal["jaumann", "material"] = "jaumann"
-
-    @property
-    def delta(self) -> int:
-        """δ^Φ_m: 1 for the material model, 0 for the Jaumann model."""
-        return 1 if self.immobility == "material" else 0
 
     @property
     def upsilon_tilde(self) -> float:

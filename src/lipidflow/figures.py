@@ -492,32 +492,41 @@ def render_surface(tris: np.ndarray, beta: np.ndarray, *, extent: float = 1.5, s
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     tris = np.asarray(tris, dtype=float)
-    n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
-    n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-300
+    area_n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    n = area_n / (np.linalg.norm(area_n, axis=1, keepdims=True) + 1e-300)
     c = tris.mean(axis=1)
     if np.sum(np.einsum("ij,ij->i", n, c - c.mean(axis=0))) < 0:  # outward
-        n = -n
+        n, area_n = -n, -area_n
     view = _view_dir(elev, azim)
     front = n @ view > -1e-3
+    # smooth shading: light each face with the mean of its corners' (area-weighted) vertex normals
+    scale = max(float(np.abs(tris).max()), 1e-300)
+    _, vid = np.unique(np.round(tris.reshape(-1, 3) / scale, 7), axis=0, return_inverse=True)
+    vid = vid.reshape(-1)
+    vn = np.zeros((vid.max() + 1, 3))
+    np.add.at(vn, vid, np.repeat(area_n, 3, axis=0))
+    vn /= np.linalg.norm(vn, axis=1, keepdims=True) + 1e-300
+    ns = vn[vid].reshape(-1, 3, 3).mean(axis=1)
+    ns /= np.linalg.norm(ns, axis=1, keepdims=True) + 1e-300
     cmap, norm = beta_colormap()
     rgb = cmap(norm(np.asarray(beta, dtype=float).mean(axis=1)))[:, :3]
-    light = _view_dir(elev + 35.0, azim - 40.0)
-    lam = np.clip(n @ light, 0.0, 1.0)
+    light = _view_dir(elev + 30.0, azim - 35.0)
+    lam = np.clip(ns @ light, 0.0, 1.0)
     half = light + view
     half /= np.linalg.norm(half)
-    spec = np.clip(n @ half, 0.0, 1.0) ** 40
-    shade = (0.50 + 0.50 * lam)[:, None]
-    col = np.clip(rgb * shade + 0.18 * spec[:, None], 0.0, 1.0)[front]
+    spec = np.clip(ns @ half, 0.0, 1.0) ** 30
+    shade = (0.48 + 0.52 * lam)[:, None]
+    col = np.clip(rgb * shade + 0.22 * spec[:, None], 0.0, 1.0)[front]
     dpi = 100
     fig = Figure(figsize=(size_px / dpi, size_px / dpi), dpi=dpi)
     FigureCanvasAgg(fig)
     ax = fig.add_axes((0, 0, 1, 1), projection="3d")
     ax.set_proj_type("ortho")
-    coll = Poly3DCollection(tris[front], facecolors=col, edgecolors=col, linewidths=0.15)
+    coll = Poly3DCollection(tris[front], facecolors=col, edgecolors=col, linewidths=0.6)  # no cracks
     ax.add_collection3d(coll)
     for set_lim in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
         set_lim(-extent, extent)
-    ax.set_box_aspect((1, 1, 1), zoom=1.45)
+    ax.set_box_aspect((1, 1, 1), zoom=1.6)
     ax.view_init(elev=elev, azim=azim)
     ax.set_axis_off()
     fig.patch.set_alpha(0.0)

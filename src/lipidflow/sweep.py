@@ -49,7 +49,6 @@ import signal
 import socket
 import subprocess
 import sys
-import tempfile
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -58,6 +57,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .config import ConfigError, apply_overrides, load_config
+from .io.files import atomic_write_text
 
 __all__ = ["SweepSpec", "SweepRun", "load_sweep", "run_name", "toml_value", "run_sweep", "fit_cluster", "run_command",
            "SUMMARY_KEYS", "RESOURCE", "FAIL_MATCH_ENV"]
@@ -242,19 +242,6 @@ def _normalise(d: dict) -> dict:
 
 # ----------------------------------------------------------------------------------------------------------
 # files
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _read_summary(rundir: Path) -> dict:
     try:
         s = json.loads((Path(rundir) / "summary.json").read_text())
@@ -497,7 +484,7 @@ class _Table:
         w.writeheader()
         for r in self.spec.runs:
             w.writerow(self.rows[r.name])
-        _atomic_write(self.out / CSV_NAME, buf.getvalue())
+        atomic_write_text(self.out / CSV_NAME, buf.getvalue())
 
 
 def _csv_value(v: Any) -> str:
@@ -567,7 +554,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, schedul
         if force and out.exists():
             shutil.rmtree(out)
         (out / LOG_DIR).mkdir(parents=True, exist_ok=True)
-        _atomic_write(out / MANIFEST_NAME, json.dumps(spec.manifest(), indent=2) + "\n")
+        atomic_write_text(out / MANIFEST_NAME, json.dumps(spec.manifest(), indent=2) + "\n")
         table.write()
         n_skip = len(spec.runs) - len(todo)
         echo(f"sweep {spec.path}: {len(spec.runs)} run(s) -> {out}"

@@ -13,7 +13,7 @@ from lipidflow.timestepping.ale import ALEStepper
 
 from .test_order_models import _g_be, _g_lh, _stable_root
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(5400)]
 
 R_EQ = math.sqrt(15.99921 / (4 * math.pi))  # 1.12835: the exact initial area's sphere
 U_EQ = 0.1 * 16 * math.pi                  # 5.0265

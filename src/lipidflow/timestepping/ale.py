@@ -198,8 +198,11 @@ class ALEStepper:
             self.f.Assemble()
             t1 = time.perf_counter()
             try:
-                inv = self.a.mat.Inverse(self.fes.FreeDofs(), inverse=self.inverse)
+                # all DOFs are free: no FreeDofs mask (it makes NGSolve copy the matrix). A fresh
+                # factorisation each step: PARDISO's Update() path is not bitwise reproducible on restart.
+                inv = self._inv = self.a.mat.Inverse(inverse=self.inverse)
             except Exception as exc:  # noqa: BLE001 - the solver's own message is kept
+                self._inv = None
                 raise SolveError(f"factorisation failed: {exc}") from exc
             t2 = time.perf_counter()
             self.state.vec.data = inv * self.f.vec

@@ -30,7 +30,7 @@ from .simulation import RunFailed, Simulation, prepare_output
 __all__ = ["RESULTS_RUNS", "PRESETS", "Preset", "ResultsRun", "SnapshotRecorder", "SnapshotSimulation",
            "results_configs", "plan_results", "run_results", "draw_results", "figure_results",
            "double_well_curves", "ldg_density", "ldg_density_curves", "figure_double_well", "figure_ldg_density",
-           "check_outputs", "beta_colormap", "render_surface", "first_crossing"]
+           "check_outputs", "beta_colormap", "render_surface", "first_crossing", "crossing_time", "run_metrics"]
 
 # ----------------------------------------------------------------------------------------------------------
 # Fig. results: runs
@@ -148,6 +148,26 @@ def first_crossing(values: Sequence[float], level: float) -> int | None:
     if n > 0 and abs(v[n - 1] - level) < abs(v[n] - level):
         return n - 1
     return n
+
+
+def crossing_time(t: Sequence[float], values: Sequence[float], level: float) -> float | None:
+    """The time at which a sampled curve first falls to ``level``: linear interpolation between the last sample
+    above and the first sample at or below it (``t[0]`` if already there at the start; ``None`` if never).
+
+    Used for the times to U_H = 17, 11.5, 10 of Fig. results; later re-crossings (U_H is not monotone) are
+    ignored: only the first downward crossing counts.
+    """
+    t, v = np.asarray(t, dtype=float), np.asarray(values, dtype=float)
+    if t.shape != v.shape or t.ndim != 1:
+        raise ValueError("t and values must be 1-d arrays of the same length")
+    hit = np.flatnonzero(v <= level)
+    if hit.size == 0:
+        return None
+    n = int(hit[0])
+    if n == 0:
+        return float(t[0])
+    t0, t1, v0, v1 = t[n - 1], t[n], v[n - 1], v[n]
+    return float(t0 + (t1 - t0) * (v0 - level) / (v0 - v1))
 
 
 class SnapshotRecorder:
@@ -542,6 +562,39 @@ def _read_energy(path: Path) -> dict[str, np.ndarray]:
         rows = list(csv.DictReader(fh))
     keys = [k for k in ("t", "U_H", "beta_min", "beta_max") if rows and k in rows[0]]
     return {k: np.array([float(r[k]) for r in rows]) for k in keys}
+
+
+def run_metrics(folder: Path, levels: Sequence[float] = SNAPSHOT_LEVELS) -> dict:
+    """The numbers of one finished Fig. results run (``folder`` holds energy.csv and summary.json).
+
+    ``t_<level>``: first time U_H falls to each level (:func:`crossing_time`, linear interpolation; None if
+    never); U_H at t = 0 and at the end; the area-equivalent radius sqrt(A/4π) and the volume-equivalent radius
+    (3V/4π)^(1/3) at the end (equal for a sphere); β over the whole run and at the end; the largest |area drift|,
+    the largest step-to-step increase of the total energy; cost (DOFs, steps, wall time).
+    """
+    import csv
+
+    folder = Path(folder)
+    with open(folder / "energy.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    col = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    summary = json.loads((folder / "summary.json").read_text())
+    t, U = col["t"], col["U_H"]
+    out = {f"t_{lv:g}": crossing_time(t, U, lv) for lv in levels}
+    E = col["E_total"]
+    out.update({
+        "U_H_initial": float(U[0]), "U_H_final": float(U[-1]), "t_final": float(t[-1]),
+        "R_area": math.sqrt(col["area"][-1] / (4 * math.pi)),
+        "R_volume": (3 * col["volume"][-1] / (4 * math.pi)) ** (1 / 3),
+        "area_final": float(col["area"][-1]), "volume_final": float(col["volume"][-1]),
+        "beta_min": float(col["beta_min"].min()), "beta_max": float(col["beta_max"].max()),
+        "beta_final_min": float(col["beta_min"][-1]), "beta_final_max": float(col["beta_max"][-1]),
+        "max_area_drift": float(np.abs(col["area_drift"]).max()),
+        "max_energy_increase": float(max(np.diff(E).max(initial=0.0), 0.0)),
+        "ndofs": int(summary["ndofs"]), "steps": int(summary["steps"]),
+        "wall_time_s": float(summary["wall_time_s"]), "status": summary.get("status", "?"),
+    })
+    return out
 
 
 def _save_figure(fig, paths: Sequence[Path]) -> None:

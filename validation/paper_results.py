@@ -1,0 +1,318 @@
+"""Fig. results of the paper at several resolutions, time steps and both Φ — and the report
+``validation/paper_results.md`` with its PNGs.
+
+    python validation/paper_results.py                # run what is missing (reuses finished runs), then report
+    python validation/paper_results.py --report-only  # only re-read the runs and rewrite the report
+    python validation/paper_results.py --cases 0.3/0.01/jaumann 0.3/0.01/material
+
+Every case is one ``lipidflow figure results`` (the four models BE, NSH H0 = 0, LH, NSH H0 = −1.77 of
+Fig. results on the l = 5, m = 3, A = 0.5 perturbed sphere, the demo preset's parameters with the case's maxh, τ
+and Φ) into ``--runs/maxh<h>_dt<τ>_<Φ>/``; the case maxh 0.3 / τ 1e-2 / Jaumann *is* ``figure results --preset
+demo``. Runs go two at a time, one thread each (2 cores); the wall times in the report are of that setting.
+A case that has not been run is listed as such in the report. Cost on this 2-core machine: see the report.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lipidflow.config import ConfigError
+from lipidflow.figures import (PAPER_EQUILIBRIUM_U_H, PAPER_INITIAL_U_H, RESULTS_RUNS, SNAPSHOT_LEVELS, RunFailed,
+                               draw_results, plan_results, results_configs, run_metrics, run_results)
+
+HERE = Path(__file__).resolve().parent
+PAPER_RADIUS = 1.129
+#: NUMERICS.md §12 [derived]: the exact values for the continuous problem
+EXACT = {"U_H_initial": 20.055, "U_H_final": 5.0265, "R": 1.1284, "area": 15.9992,
+         "beta_final": {"be": 0.6487, "lh": 0.6829, "nsh_sym": 2 / 3, "nsh_asym": 2 / 3}}
+
+
+@dataclass(frozen=True)
+class Case:
+    maxh: float
+    dt: float
+    phi: str = "jaumann"
+
+    @property
+    def tag(self) -> str:
+        return f"maxh{self.maxh:g}_dt{self.dt:g}_{self.phi}"
+
+    @property
+    def key(self) -> str:
+        return f"{self.maxh:g}/{self.dt:g}/{self.phi}"
+
+    def label(self) -> str:
+        return f"maxh {self.maxh:g}, τ {self.dt:g}, {self.phi}"
+
+
+#: in the order they are run (most informative first): the demo, Φ, τ/2, h refinement, Φ on the finer mesh
+CASES = (Case(0.3, 1e-2), Case(0.3, 1e-2, "material"), Case(0.3, 5e-3), Case(0.2, 1e-2),
+         Case(0.2, 1e-2, "material"), Case(0.2, 5e-3), Case(0.15, 1e-2))
+BASE = CASES[0]
+
+
+def configs(case: Case) -> dict:
+    return results_configs("demo", maxh=case.maxh, dt=case.dt, overrides=[f"model.immobility={case.phi}"])
+
+
+def run_case(case: Case, runs: Path, jobs: int) -> bool:
+    folder = runs / case.tag
+    cfgs = configs(case)
+    plan = plan_results(folder, cfgs)
+    t0 = time.perf_counter()
+    print(f"[{time.strftime('%H:%M:%S')}] case {case.key}: " +
+          ", ".join(f"{k} {v}" for k, v in plan.states.items()), flush=True)
+    try:
+        run_results(plan, jobs=jobs, echo=lambda m: print(f"  {m}", flush=True))
+    except RunFailed as exc:
+        print(f"  case {case.key} FAILED: {exc}", flush=True)
+        return False
+    if not (folder / "fig_results.png").is_file():
+        draw_results(folder, title=f"maxh {case.maxh:g}, " + rf"$\tau$ = {case.dt:g}, $\Phi$ = {case.phi}")
+    print(f"  case {case.key} done in {time.perf_counter() - t0:.0f} s", flush=True)
+    return True
+
+
+def collect(runs: Path, cases=CASES) -> dict:
+    """{case: {model name: metrics}} of the finished runs (a run without summary.json/status finished is left out)."""
+    out = {}
+    for case in cases:
+        per = {}
+        for r in RESULTS_RUNS:
+            folder = runs / case.tag / r.name
+            try:
+                m = run_metrics(folder)
+            except (OSError, ValueError, KeyError):
+                continue
+            if m["status"] == "finished":
+                per[r.name] = m
+        out[case] = per
+    return out
+
+
+# --------------------------------------------------------------------------------------------- plots
+def plot_convergence(runs: Path, results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    from lipidflow.figures import _read_energy, _save_figure
+
+    style = {0.3: "#9ecae1", 0.2: "#3182bd", 0.15: "#08306b"}
+    fig, axes = plt.subplots(2, 3, figsize=(13.0, 7.2))
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.08, top=0.94, wspace=0.25, hspace=0.32)
+    panels = dict(zip([r.name for r in RESULTS_RUNS], axes.flat))
+    for r in RESULTS_RUNS:
+        ax = panels[r.name]
+        for case, per in results.items():
+            if r.name not in per:
+                continue
+            e = _read_energy(runs / case.tag / r.name / "energy.csv")
+            ok = e["t"] > 0
+            ls = "-" if case.phi == "jaumann" else (0, (1, 1.2))
+            lw = 1.6 if case.dt == 1e-2 else 0.9
+            ax.loglog(e["t"][ok], e["U_H"][ok], color=style.get(case.maxh, "k"), ls=ls, lw=lw, label=case.label())
+        for lv in (*SNAPSHOT_LEVELS, PAPER_EQUILIBRIUM_U_H):
+            ax.axhline(lv, color="0.6", lw=0.5, ls=(0, (3, 3)), zorder=0)
+        ax.set_title(r.label, loc="left", color=r.colour)
+        ax.set_xlabel("t")
+        ax.set_ylabel(r"$\mathfrak{U}_H$")
+        ax.set_xlim(1e-2, 3.2)
+    panels["be"].legend(fontsize=7, frameon=False, loc="lower left")
+    # β over time for the two variable-β models: the range the paper's colour scale spans (0.35 … 0.67)
+    axb = axes.flat[4]
+    for r in RESULTS_RUNS:
+        if r.name not in ("be", "lh"):
+            continue
+        for case, per in results.items():
+            if r.name not in per:
+                continue
+            e = _read_energy(runs / case.tag / r.name / "energy.csv")
+            ls = "-" if case.phi == "jaumann" else (0, (1, 1.2))
+            lw = 1.6 if case.dt == 1e-2 else 0.9
+            axb.semilogx(e["t"][1:], e["beta_min"][1:], color=r.colour, ls=ls, lw=lw, alpha=0.5 + 0.5 * (case.maxh < 0.3))
+            axb.semilogx(e["t"][1:], e["beta_max"][1:], color=r.colour, ls=ls, lw=lw * 0.6,
+                         alpha=0.5 + 0.5 * (case.maxh < 0.3))
+    axb.axhline(0.35, color="0.6", lw=0.5, ls=(0, (3, 3)))
+    axb.axhline(2 / 3, color="0.6", lw=0.5, ls=(0, (3, 3)))
+    axb.set_title(r"min / max $\beta$ (BE blue, LH green)", loc="left")
+    axb.set_xlabel("t")
+    axb.set_xlim(1e-2, 3.2)
+    # times to U_H = 10 against the mesh size / time step
+    axt = axes.flat[5]
+    for r in RESULTS_RUNS:
+        for phi, mk in (("jaumann", "o"), ("material", "s")):
+            pts = sorted((c.maxh, per[r.name]["t_10"]) for c, per in results.items()
+                         if c.phi == phi and c.dt == 1e-2 and r.name in per and per[r.name]["t_10"] is not None)
+            if pts:
+                axt.plot(*zip(*pts), marker=mk, color=r.colour, ls="-" if phi == "jaumann" else ":", ms=4,
+                         label=f"{r.name} {phi}")
+    axt.set_xlabel("maxh (τ = 1e-2)")
+    axt.set_ylabel(r"first $t$ with $\mathfrak{U}_H = 10$")
+    axt.invert_xaxis()
+    axt.legend(fontsize=6.5, frameon=False, ncol=2)
+    axt.set_title("time to U_H = 10", loc="left")
+    _save_figure(fig, [path])
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------------------------- report
+def _f(x, fmt="{:.3f}"):
+    return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else fmt.format(x)
+
+
+def _ordering(per: dict, key: str) -> str:
+    have = [(per[n][key], n) for n in per if per[n].get(key) is not None]
+    return " < ".join(f"{n} ({v:.3f})" for v, n in sorted(have))
+
+
+def report(runs: Path, results: dict, md: Path, pngs: dict) -> str:
+    names = {r.name: r.label.replace("$", "").replace(r"H_0", "H0") for r in RESULTS_RUNS}
+    L = []
+    w = L.append
+    w("# Fig. results reproduced: the perturbed-sphere relaxation at several resolutions\n")
+    w(f"_Generated by `python validation/paper_results.py` on {time.strftime('%Y-%m-%d')} from the runs in "
+      f"`{os.path.relpath(runs, md.parent)}/` (not committed; rerun the script to regenerate them). "
+      "Do not edit by hand._\n")
+    w("Setup (paper §Numerical realization, NUMERICS.md §12): l = 5, m = 3, A = 0.5 perturbed unit sphere, "
+      "V⁰ = 0, β⁰ = 2/3, ξ = 0, υ = M = ρ = 1, L = 0.1; BE a = 0, b = −27, c = 27/2; LH â = 0, ϖ = 1, "
+      "κ = κ̄ = 0.2, H0 = −1.77, Ĥ0 = 0; NSH κ = 0.2 with H0 = 0 or −1.77. Isoparametric P2 surface, "
+      "Taylor–Hood P2–P1, BGN mesh redistribution, backward-Euler ALE step, t_end = 3. "
+      "Φ is not stated in the paper: both the Jaumann and the material immobility stress are run. "
+      "Each case is `lipidflow figure results --preset demo --set model.immobility=Φ` with the case's maxh "
+      "(`--maxh`) and τ (`--dt`). Wall times: two runs at a time on the 2 cores, one thread each.\n")
+    w("Times to threshold: the first time U_H falls to the level, linearly interpolated between the two steps "
+      "around it (`lipidflow.figures.crossing_time`). R_A = √(A/4π), R_V = (3V/4π)^{1/3} at the end "
+      "(equal for a sphere). β range: min/max over all steps and nodes.\n")
+    w("![Fig. results, finest Jaumann case](" + pngs["figure"].name + ")\n")
+    w("![U_H(t) per model and case, β range, time to U_H = 10](" + pngs["convergence"].name + ")\n")
+    missing = [c.key for c, per in results.items() if len(per) < len(RESULTS_RUNS)]
+    if missing:
+        w(f"**Cases not (fully) run when this report was generated:** {', '.join(missing)}.\n")
+
+    w("## Results per model\n")
+    head = ("| case (maxh, τ, Φ) | DOFs | U_H(0) | t(17) | t(11.5) | t(10) | U_H(t_end) | R_A | R_V | "
+            "β range (run) | β at t_end | max area drift | max ΔE>0 | wall [s] |")
+    for r in RESULTS_RUNS:
+        w(f"### {names[r.name]}\n")
+        w(head)
+        w("|" + "|".join(["---"] * (head.count("|") - 1)) + "|")
+        for case, per in results.items():
+            m = per.get(r.name)
+            if m is None:
+                w(f"| {case.label()} | not run |" + " |" * (head.count("|") - 3))
+                continue
+            w(f"| {case.label()} | {m['ndofs']} | {m['U_H_initial']:.3f} | {_f(m['t_17'])} | {_f(m['t_11.5'])} | "
+              f"{_f(m['t_10'])} | {m['U_H_final']:.4f} | {m['R_area']:.4f} | {m['R_volume']:.4f} | "
+              f"{m['beta_min']:.3f}–{m['beta_max']:.3f} | {m['beta_final_min']:.4f}–{m['beta_final_max']:.4f} | "
+              f"{m['max_area_drift']:.1e} | {m['max_energy_increase']:.1e} | {m['wall_time_s']:.0f} |")
+        w("")
+
+    w("## Convergence and Φ\n")
+    for r in RESULTS_RUNS:
+        rows = []
+        for key in ("t_17", "t_11.5", "t_10", "U_H_final"):
+            vals = {c: per[r.name][key] for c, per in results.items() if r.name in per}
+            jau = {c: v for c, v in vals.items() if c.phi == "jaumann" and v is not None}
+            spread = (max(jau.values()) - min(jau.values())) if len(jau) > 1 else None
+            phi = [(per_c, vals.get(Case(per_c.maxh, per_c.dt, "material"))) for per_c in jau
+                   if Case(per_c.maxh, per_c.dt, "material") in vals]
+            dphi = [abs(vm - jau[c]) for c, vm in phi if vm is not None]
+            rows.append(f"{key}: spread over the Jaumann cases {_f(spread, '{:.4f}')}, "
+                        f"|material − Jaumann| ≤ {_f(max(dphi) if dphi else None, '{:.4f}')}")
+        w(f"- **{names[r.name]}** — " + "; ".join(rows))
+    w("")
+    finest = [c for c, per in results.items() if c.phi == "jaumann" and len(per) == len(RESULTS_RUNS)]
+    if finest:
+        fc = min(finest, key=lambda c: (c.maxh, c.dt))
+        per = results[fc]
+        w(f"Ordering at the finest complete Jaumann case ({fc.label()}):\n")
+        for key in ("t_17", "t_11.5", "t_10"):
+            w(f"- first time at U_H = {key[2:]}: {_ordering(per, key)}")
+        w("")
+    w("## Comparison with the paper\n")
+    w("| quantity | paper | exact (NUMERICS §12) | here (finest Jaumann case) |")
+    w("|---|---|---|---|")
+    if finest:
+        per = results[fc]
+        u0 = [m["U_H_initial"] for m in per.values()]
+        uf = [m["U_H_final"] for m in per.values()]
+        ra = [m["R_area"] for m in per.values()]
+        w(f"| U_H(0) | {PAPER_INITIAL_U_H} | {EXACT['U_H_initial']} | {min(u0):.3f} |")
+        w(f"| U_H at equilibrium | {PAPER_EQUILIBRIUM_U_H} | {EXACT['U_H_final']} | "
+          f"{min(uf):.4f}–{max(uf):.4f} |")
+        w(f"| equilibrium radius | {PAPER_RADIUS} | {EXACT['R']} | {min(ra):.4f}–{max(ra):.4f} (R_A) |")
+        for n in ("be", "lh"):
+            if n in per:
+                w(f"| final β, {n.upper()} | (colour: dark orange) | {EXACT['beta_final'][n]:.4f} | "
+                  f"{per[n]['beta_final_min']:.4f}–{per[n]['beta_final_max']:.4f} |")
+        bmin = min(per[n]["beta_min"] for n in ("be", "lh") if n in per)
+        w(f"| β range during the evolution | 0.35–0.67 (colour scale) | — | {bmin:.3f}–"
+          f"{max(per[n]['beta_max'] for n in ('be', 'lh') if n in per):.3f} |")
+    w("")
+    text = HERE / "paper_results_discussion.md"
+    if text.is_file():
+        w(text.read_text())
+    md_text = "\n".join(L) + "\n"
+    return md_text
+
+
+def write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", type=Path, default=HERE / "runs", help="folder of the case folders")
+    ap.add_argument("--report", type=Path, default=HERE / "paper_results.md")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--cases", nargs="*", help="maxh/τ/Φ keys to run (default: all), e.g. 0.3/0.01/jaumann")
+    ap.add_argument("--report-only", action="store_true", help="run nothing; rewrite the report from the runs")
+    args = ap.parse_args(argv)
+    known = {c.key: c for c in CASES}
+    todo = list(CASES)
+    if args.cases:
+        bad = [k for k in args.cases if k not in known]
+        if bad:
+            print(f"error: --cases: unknown case {bad[0]!r}; known: {', '.join(known)}", file=sys.stderr)
+            return 2
+        todo = [known[k] for k in args.cases]
+    ok = True
+    if not args.report_only:
+        try:
+            for case in todo:
+                ok &= run_case(case, args.runs, args.jobs)
+        except ConfigError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+    results = collect(args.runs)
+    md = args.report
+    pngs = {"figure": md.with_name("paper_results_fig_results.png"),
+            "convergence": md.with_name("paper_results_convergence.png")}
+    complete = [c for c, per in results.items() if c.phi == "jaumann" and len(per) == len(RESULTS_RUNS)]
+    if not complete:
+        print("error: no case has all four runs finished: nothing to report", file=sys.stderr)
+        return 3
+    best = min(complete, key=lambda c: (c.maxh, c.dt))
+    if not (args.runs / best.tag / "fig_results.png").is_file():
+        draw_results(args.runs / best.tag, title=f"maxh {best.maxh:g}, " + rf"$\tau$ = {best.dt:g}, $\Phi$ = {best.phi}")
+    shutil.copyfile(args.runs / best.tag / "fig_results.png", pngs["figure"])
+    plot_convergence(args.runs, results, pngs["convergence"])
+    write_atomic(md, report(args.runs, results, md, pngs))
+    print(f"report: {md} (+ {', '.join(p.name for p in pngs.values())})")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -170,6 +170,10 @@ def _f(x, fmt="{:.3f}"):
     return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else fmt.format(x)
 
 
+def _range(lo, hi, digits: int) -> str:
+    return "2/3 (fixed)" if lo is None else f"{lo:.{digits}f}–{hi:.{digits}f}"
+
+
 def _ordering(per: dict, key: str) -> str:
     have = [(per[n][key], n) for n in per if per[n].get(key) is not None]
     return " < ".join(f"{n} ({v:.3f})" for v, n in sorted(have))
@@ -213,7 +217,7 @@ def report(runs: Path, results: dict, md: Path, pngs: dict) -> str:
                 continue
             w(f"| {case.label()} | {m['ndofs']} | {m['U_H_initial']:.3f} | {_f(m['t_17'])} | {_f(m['t_11.5'])} | "
               f"{_f(m['t_10'])} | {m['U_H_final']:.4f} | {m['R_area']:.4f} | {m['R_volume']:.4f} | "
-              f"{m['beta_min']:.3f}–{m['beta_max']:.3f} | {m['beta_final_min']:.4f}–{m['beta_final_max']:.4f} | "
+              f"{_range(m['beta_min'], m['beta_max'], 3)} | {_range(m['beta_final_min'], m['beta_final_max'], 4)} | "
               f"{m['max_area_drift']:.1e} | {m['max_energy_increase']:.1e} | {m['wall_time_s']:.0f} |")
         w("")
 

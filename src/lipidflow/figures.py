@@ -569,7 +569,8 @@ def run_metrics(folder: Path, levels: Sequence[float] = SNAPSHOT_LEVELS) -> dict
 
     ``t_<level>``: first time U_H falls to each level (:func:`crossing_time`, linear interpolation; None if
     never); U_H at t = 0 and at the end; the area-equivalent radius sqrt(A/4π) and the volume-equivalent radius
-    (3V/4π)^(1/3) at the end (equal for a sphere); β over the whole run and at the end; the largest |area drift|,
+    (3V/4π)^(1/3) at the end (equal for a sphere); β over the whole run and at the end (None for NSH, β ≡ 2/3);
+    the largest |area drift|,
     the largest step-to-step increase of the total energy; cost (DOFs, steps, wall time).
     """
     import csv
@@ -585,10 +586,12 @@ def run_metrics(folder: Path, levels: Sequence[float] = SNAPSHOT_LEVELS) -> dict
     out.update({
         "U_H_initial": float(U[0]), "U_H_final": float(U[-1]), "t_final": float(t[-1]),
         "R_area": math.sqrt(col["area"][-1] / (4 * math.pi)),
-        "R_volume": (3 * col["volume"][-1] / (4 * math.pi)) ** (1 / 3),
+        "R_volume": float((3 * col["volume"][-1] / (4 * math.pi)) ** (1 / 3)),
         "area_final": float(col["area"][-1]), "volume_final": float(col["volume"][-1]),
-        "beta_min": float(col["beta_min"].min()), "beta_max": float(col["beta_max"].max()),
-        "beta_final_min": float(col["beta_min"][-1]), "beta_final_max": float(col["beta_max"][-1]),
+        # NSH: no β columns (β ≡ 2/3) → None
+        **({"beta_min": float(col["beta_min"].min()), "beta_max": float(col["beta_max"].max()),
+            "beta_final_min": float(col["beta_min"][-1]), "beta_final_max": float(col["beta_max"][-1])}
+           if "beta_min" in col else dict.fromkeys(("beta_min", "beta_max", "beta_final_min", "beta_final_max"))),
         "max_area_drift": float(np.abs(col["area_drift"]).max()),
         "max_energy_increase": float(max(np.diff(E).max(initial=0.0), 0.0)),
         "ndofs": int(summary["ndofs"]), "steps": int(summary["steps"]),

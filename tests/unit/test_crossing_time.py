@@ -73,12 +73,14 @@ def write_fake_run(folder, t, U, beta_min, beta_max, area, volume, E_total, stat
     import json
 
     folder.mkdir(parents=True)
-    cols = ["step", "t", "U_H", "E_total", "area", "volume", "beta_min", "beta_max", "area_drift"]
+    beta = beta_min is not None          # NSH runs write no β columns
+    cols = ["step", "t", "U_H", "E_total", "area", "volume", *(["beta_min", "beta_max"] if beta else []),
+            "area_drift"]
     with open(folder / "energy.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
         for i in range(len(t)):
-            w.writerow([i, t[i], U[i], E_total[i], area[i], volume[i], beta_min[i], beta_max[i],
+            w.writerow([i, t[i], U[i], E_total[i], area[i], volume[i], *([beta_min[i], beta_max[i]] if beta else []),
                         area[i] / area[0] - 1.0])
     (folder / "summary.json").write_text(json.dumps({"status": status, "ndofs": 123, "steps": len(t) - 1,
                                                      "wall_time_s": 4.5}))
@@ -109,3 +111,7 @@ def test_run_metrics_of_a_synthetic_run(tmp_path):
     dU = U[200] - U[199]                   # U decreases too: the increase is 2e-3 - 1e-3 + dU
     assert m["max_energy_increase"] == pytest.approx(2e-3 - 1e-3 + dU, rel=1e-9)
     assert (m["ndofs"], m["steps"], m["wall_time_s"], m["status"]) == (123, 300, 4.5, "finished")
+    write_fake_run(tmp_path / "nsh", t, U, None, None, area, volume, E)
+    m = run_metrics(tmp_path / "nsh")
+    assert m["beta_min"] is None and m["beta_final_max"] is None and m["t_10"] == pytest.approx(
+        exact_relaxation_time(10.0), abs=2e-4)

@@ -57,6 +57,15 @@ class Case:
 CASES = (Case(0.3, 1e-2), Case(0.3, 1e-2, "material"), Case(0.3, 5e-3), Case(0.2, 1e-2),
          Case(0.2, 1e-2, "material"), Case(0.2, 5e-3), Case(0.15, 1e-2))
 BASE = CASES[0]
+#: (label, first case, second case) of the convergence table
+COMPARISONS = (
+    ("τ 1e-2 → 5e-3, maxh 0.3", Case(0.3, 1e-2), Case(0.3, 5e-3)),
+    ("τ 1e-2 → 5e-3, maxh 0.2", Case(0.2, 1e-2), Case(0.2, 5e-3)),
+    ("maxh 0.3 → 0.2, τ 1e-2", Case(0.3, 1e-2), Case(0.2, 1e-2)),
+    ("maxh 0.2 → 0.15, τ 1e-2", Case(0.2, 1e-2), Case(0.15, 1e-2)),
+    ("Jaumann → material, maxh 0.3, τ 1e-2", Case(0.3, 1e-2), Case(0.3, 1e-2, "material")),
+    ("Jaumann → material, maxh 0.2, τ 1e-2", Case(0.2, 1e-2), Case(0.2, 1e-2, "material")),
+)
 
 
 def configs(case: Case) -> dict:
@@ -222,18 +231,22 @@ def report(runs: Path, results: dict, md: Path, pngs: dict) -> str:
         w("")
 
     w("## Convergence and Φ\n")
-    for r in RESULTS_RUNS:
-        rows = []
-        for key in ("t_17", "t_11.5", "t_10", "U_H_final"):
-            vals = {c: per[r.name][key] for c, per in results.items() if r.name in per}
-            jau = {c: v for c, v in vals.items() if c.phi == "jaumann" and v is not None}
-            spread = (max(jau.values()) - min(jau.values())) if len(jau) > 1 else None
-            phi = [(per_c, vals.get(Case(per_c.maxh, per_c.dt, "material"))) for per_c in jau
-                   if Case(per_c.maxh, per_c.dt, "material") in vals]
-            dphi = [abs(vm - jau[c]) for c, vm in phi if vm is not None]
-            rows.append(f"{key}: spread over the Jaumann cases {_f(spread, '{:.4f}')}, "
-                        f"|material − Jaumann| ≤ {_f(max(dphi) if dphi else None, '{:.4f}')}")
-        w(f"- **{names[r.name]}** — " + "; ".join(rows))
+    w("Differences between pairs of cases (second minus first), per model: τ → τ/2 at fixed maxh, "
+      "maxh refinement at fixed τ, and material minus Jaumann Φ at fixed maxh and τ.\n")
+    w("| comparison | model | Δt(17) | Δt(11.5) | Δt(10) | Δt(10) relative | ΔU_H(0) | ΔU_H(t_end) |")
+    w("|---|---|---|---|---|---|---|---|")
+    for label, a, b in COMPARISONS:
+        pa, pb = results.get(a, {}), results.get(b, {})
+        for r in RESULTS_RUNS:
+            if r.name not in pa or r.name not in pb:
+                continue
+            ma, mb = pa[r.name], pb[r.name]
+            d = {k: (None if ma[k] is None or mb[k] is None else mb[k] - ma[k])
+                 for k in ("t_17", "t_11.5", "t_10", "U_H_initial", "U_H_final")}
+            rel = None if d["t_10"] is None else d["t_10"] / ma["t_10"]
+            w(f"| {label} | {r.name} | {_f(d['t_17'], '{:+.4f}')} | {_f(d['t_11.5'], '{:+.4f}')} | "
+              f"{_f(d['t_10'], '{:+.4f}')} | {_f(rel, '{:+.1%}')} | {_f(d['U_H_initial'], '{:+.3f}')} | "
+              f"{_f(d['U_H_final'], '{:+.4f}')} |")
     w("")
     finest = [c for c, per in results.items() if c.phi == "jaumann" and len(per) == len(RESULTS_RUNS)]
     if finest:

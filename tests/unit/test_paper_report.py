@@ -50,7 +50,9 @@ def test_report_from_synthetic_runs(tmp_path, pr, capsys):
     assert "| 0.600–0.670 |" in text and "| 2/3 (fixed) |" in text   # BE's β range; NSH: β ≡ 2/3
     # |material − Jaumann| of t(10) for BE: the synthetic curves differ by the factor 1.2 in the time scale
     dphi = 0.2 * exact_relaxation_time(10.0)
-    assert f"|material − Jaumann| ≤ {dphi:.4f}" in text
+    assert f"| Jaumann → material, maxh 0.3, τ 1e-2 | be | " in text
+    row = next(ln for ln in text.splitlines() if ln.startswith("| Jaumann → material, maxh 0.3, τ 1e-2 | be |"))
+    assert f"| {dphi:+.4f} | +20.0% |" in row
     assert (tmp_path / "paper_results_convergence.png").stat().st_size > 10_000
     assert (tmp_path / "paper_results_fig_results.png").is_file()
 

@@ -55,14 +55,17 @@ class Case:
 
 #: in the order they are run (most informative first): the demo, Φ, τ/2, h refinement, Φ on the finer mesh
 CASES = (Case(0.3, 1e-2), Case(0.3, 1e-2, "material"), Case(0.3, 5e-3), Case(0.2, 1e-2),
-         Case(0.2, 1e-2, "material"), Case(0.2, 5e-3), Case(0.15, 1e-2))
+         Case(0.2, 1e-2, "material"), Case(0.2, 5e-3), Case(0.15, 1e-2), Case(0.15, 5e-3))
 BASE = CASES[0]
 #: (label, first case, second case) of the convergence table
 COMPARISONS = (
     ("τ 1e-2 → 5e-3, maxh 0.3", Case(0.3, 1e-2), Case(0.3, 5e-3)),
     ("τ 1e-2 → 5e-3, maxh 0.2", Case(0.2, 1e-2), Case(0.2, 5e-3)),
+    ("τ 1e-2 → 5e-3, maxh 0.15", Case(0.15, 1e-2), Case(0.15, 5e-3)),
     ("maxh 0.3 → 0.2, τ 1e-2", Case(0.3, 1e-2), Case(0.2, 1e-2)),
     ("maxh 0.2 → 0.15, τ 1e-2", Case(0.2, 1e-2), Case(0.15, 1e-2)),
+    ("maxh 0.3 → 0.2, τ 5e-3", Case(0.3, 5e-3), Case(0.2, 5e-3)),
+    ("maxh 0.2 → 0.15, τ 5e-3", Case(0.2, 5e-3), Case(0.15, 5e-3)),
     ("Jaumann → material, maxh 0.3, τ 1e-2", Case(0.3, 1e-2), Case(0.3, 1e-2, "material")),
     ("Jaumann → material, maxh 0.2, τ 1e-2", Case(0.2, 1e-2), Case(0.2, 1e-2, "material")),
 )
@@ -114,7 +117,7 @@ def plot_convergence(runs: Path, results: dict, path: Path) -> None:
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    from lipidflow.figures import _read_energy, _save_figure
+    from lipidflow.figures import _plain_log_ticks, _read_energy, _save_figure
 
     style = {0.3: "#9ecae1", 0.2: "#3182bd", 0.15: "#08306b"}
     fig, axes = plt.subplots(2, 3, figsize=(13.0, 7.2))
@@ -136,6 +139,7 @@ def plot_convergence(runs: Path, results: dict, path: Path) -> None:
         ax.set_xlabel("t")
         ax.set_ylabel(r"$\mathfrak{U}_H$")
         ax.set_xlim(1e-2, 3.2)
+        _plain_log_ticks(ax, (PAPER_EQUILIBRIUM_U_H, 6, 7, 8, 10, 11.5, 14, 17, 20))
     panels["be"].legend(fontsize=7, frameon=False, loc="lower left")
     # β over time for the two variable-β models: the range the paper's colour scale spans (0.35 … 0.67)
     axb = axes.flat[4]
@@ -230,6 +234,30 @@ def report(runs: Path, results: dict, md: Path, pngs: dict) -> str:
               f"{m['max_area_drift']:.1e} | {m['max_energy_increase']:.1e} | {m['wall_time_s']:.0f} |")
         w("")
 
+    w("## Acceptance checks (NUMERICS.md §12) per case\n")
+    w("✓/✗ per case: U_H(t_end) within 0.5 % of 5.0265 for all four; final β within 0.5 % of the derived uniform "
+      "value (BE 0.6487, LH 0.6829); total energy non-increasing in every step; |area drift| < 0.1 %; "
+      "variable β slower than constant β far from equilibrium (t(17), t(11.5), t(10) of BE later than NSH H0 = 0 "
+      "and of LH later than NSH H0 = −1.77) — the paper's qualitative claim.\n")
+    w("| case | U_H(t_end) | final β | energy law | area | BE slower than NSH(0) | LH slower than NSH(−1.77) |")
+    w("|---|---|---|---|---|---|---|")
+    for case, per in results.items():
+        if len(per) < len(RESULTS_RUNS):
+            continue
+        chk = lambda ok: "✓" if ok else "✗"  # noqa: E731
+        uh = all(abs(m["U_H_final"] / EXACT["U_H_final"] - 1) < 5e-3 for m in per.values())
+        beta = all(abs(per[n][k] / EXACT["beta_final"][n] - 1) < 5e-3 for n in ("be", "lh")
+                   for k in ("beta_final_min", "beta_final_max"))
+        energy = all(m["max_energy_increase"] <= 0.0 for m in per.values())
+        area = all(m["max_area_drift"] < 1e-3 for m in per.values())
+
+        def slower(a, b):
+            ts = [(per[a][k], per[b][k]) for k in ("t_17", "t_11.5", "t_10")]
+            return all(x is not None and y is not None and x > y for x, y in ts)
+
+        w(f"| {case.label()} | {chk(uh)} | {chk(beta)} | {chk(energy)} | {chk(area)} | "
+          f"{chk(slower('be', 'nsh_sym'))} | {chk(slower('lh', 'nsh_asym'))} |")
+    w("")
     w("## Convergence and Φ\n")
     w("Differences between pairs of cases (second minus first), per model: τ → τ/2 at fixed maxh, "
       "maxh refinement at fixed τ, and material minus Jaumann Φ at fixed maxh and τ.\n")

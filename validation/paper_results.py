@@ -14,6 +14,7 @@ A case that has not been run is listed as such in the report. Cost on this 2-cor
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import shutil
@@ -75,11 +76,22 @@ def configs(case: Case) -> dict:
     return results_configs("demo", maxh=case.maxh, dt=case.dt, overrides=[f"model.immobility={case.phi}"])
 
 
+def cpu_ticks() -> tuple[int, int] | None:
+    """(steal, total) jiffies of all CPUs from /proc/stat (Linux), None elsewhere. On a shared VM the host's
+    steal time inflates every wall time: the report states the steal share per case."""
+    try:
+        f = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return f[7], sum(f[:8])
+
+
 def run_case(case: Case, runs: Path, jobs: int) -> bool:
     folder = runs / case.tag
     cfgs = configs(case)
     plan = plan_results(folder, cfgs)
     t0 = time.perf_counter()
+    ticks0 = cpu_ticks()
     print(f"[{time.strftime('%H:%M:%S')}] case {case.key}: " +
           ", ".join(f"{k} {v}" for k, v in plan.states.items()), flush=True)
     try:
@@ -89,6 +101,10 @@ def run_case(case: Case, runs: Path, jobs: int) -> bool:
         return False
     if not (folder / "fig_results.png").is_file():
         draw_results(folder, title=f"maxh {case.maxh:g}, " + rf"$\tau$ = {case.dt:g}, $\Phi$ = {case.phi}")
+    ticks1 = cpu_ticks()
+    if ticks0 and ticks1 and ticks1[1] > ticks0[1] and any(st != "reuse" for st in plan.states.values()):
+        steal = (ticks1[0] - ticks0[0]) / (ticks1[1] - ticks0[1])
+        write_atomic(folder / "case.json", json.dumps({"wall_s": time.perf_counter() - t0, "steal": steal}))
     print(f"  case {case.key} done in {time.perf_counter() - t0:.0f} s", flush=True)
     return True
 
@@ -234,6 +250,22 @@ def report(runs: Path, results: dict, md: Path, pngs: dict) -> str:
               f"{m['max_area_drift']:.1e} | {m['max_energy_increase']:.1e} | {m['wall_time_s']:.0f} |")
         w("")
 
+    w("## Cost per case\n")
+    w("Wall time of the four runs (two at a time, one thread each) and the share of CPU time the VM's host took "
+      "away (steal, from /proc/stat over the case; — = not recorded). Wall times scale roughly with 1/(1 − steal).\n")
+    w("| case | fluid DOFs | steps per run | wall, sum of the 4 runs [s] | case wall [s] | steal |")
+    w("|---|---|---|---|---|---|")
+    for case, per in results.items():
+        if len(per) < len(RESULTS_RUNS):
+            continue
+        try:
+            cj = json.loads((runs / case.tag / "case.json").read_text())
+        except (OSError, ValueError):
+            cj = {}
+        m0 = next(iter(per.values()))
+        w(f"| {case.label()} | {m0['ndofs']} | {m0['steps']} | {sum(m['wall_time_s'] for m in per.values()):.0f} | "
+          f"{_f(cj.get('wall_s'), '{:.0f}')} | {_f(cj.get('steal'), '{:.0%}')} |")
+    w("")
     w("## Acceptance checks (NUMERICS.md §12) per case\n")
     w("✓/✗ per case: U_H(t_end) within 0.5 % of 5.0265 for all four; final β within 0.5 % of the derived uniform "
       "value (BE 0.6487, LH 0.6829); total energy non-increasing in every step; |area drift| < 0.1 %; "

@@ -56,17 +56,15 @@ class Case:
 
 #: in the order they are run (most informative first): the demo, Φ, τ/2, h refinement, Φ on the finer mesh
 CASES = (Case(0.3, 1e-2), Case(0.3, 1e-2, "material"), Case(0.3, 5e-3), Case(0.2, 1e-2),
-         Case(0.2, 1e-2, "material"), Case(0.2, 5e-3), Case(0.15, 1e-2), Case(0.15, 5e-3))
+         Case(0.2, 1e-2, "material"), Case(0.2, 5e-3), Case(0.15, 1e-2))
 BASE = CASES[0]
 #: (label, first case, second case) of the convergence table
 COMPARISONS = (
     ("τ 1e-2 → 5e-3, maxh 0.3", Case(0.3, 1e-2), Case(0.3, 5e-3)),
     ("τ 1e-2 → 5e-3, maxh 0.2", Case(0.2, 1e-2), Case(0.2, 5e-3)),
-    ("τ 1e-2 → 5e-3, maxh 0.15", Case(0.15, 1e-2), Case(0.15, 5e-3)),
     ("maxh 0.3 → 0.2, τ 1e-2", Case(0.3, 1e-2), Case(0.2, 1e-2)),
     ("maxh 0.2 → 0.15, τ 1e-2", Case(0.2, 1e-2), Case(0.15, 1e-2)),
     ("maxh 0.3 → 0.2, τ 5e-3", Case(0.3, 5e-3), Case(0.2, 5e-3)),
-    ("maxh 0.2 → 0.15, τ 5e-3", Case(0.2, 5e-3), Case(0.15, 5e-3)),
     ("Jaumann → material, maxh 0.3, τ 1e-2", Case(0.3, 1e-2), Case(0.3, 1e-2, "material")),
     ("Jaumann → material, maxh 0.2, τ 1e-2", Case(0.2, 1e-2), Case(0.2, 1e-2, "material")),
 )

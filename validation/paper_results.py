@@ -330,9 +330,10 @@ def report(runs: Path, results: dict, md: Path, pngs: dict) -> str:
             if n in per:
                 w(f"| final β, {n.upper()} | (colour: dark orange) | {EXACT['beta_final'][n]:.4f} | "
                   f"{per[n]['beta_final_min']:.4f}–{per[n]['beta_final_max']:.4f} |")
-        bmin = min(per[n]["beta_min"] for n in ("be", "lh") if n in per)
-        w(f"| β range during the evolution | 0.35–0.67 (colour scale) | — | {bmin:.3f}–"
-          f"{max(per[n]['beta_max'] for n in ('be', 'lh') if n in per):.3f} |")
+        for n in ("be", "lh"):
+            if n in per:
+                w(f"| β range during the evolution, {n.upper()} | 0.35–0.67 (colour scale) | — | "
+                  f"{per[n]['beta_min']:.3f}–{per[n]['beta_max']:.3f} |")
     w("")
     text = HERE / "paper_results_discussion.md"
     if text.is_file():

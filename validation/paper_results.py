@@ -23,11 +23,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from lipidflow.config import ConfigError
 from lipidflow.figures import (PAPER_EQUILIBRIUM_U_H, PAPER_INITIAL_U_H, RESULTS_RUNS, SNAPSHOT_LEVELS, RunFailed,
                                draw_results, plan_results, results_configs, run_metrics, run_results)
+from lipidflow.io.files import atomic_write_text
 
 HERE = Path(__file__).resolve().parent
 PAPER_RADIUS = 1.129
@@ -97,14 +96,27 @@ def run_case(case: Case, runs: Path, jobs: int) -> bool:
     except RunFailed as exc:
         print(f"  case {case.key} FAILED: {exc}", flush=True)
         return False
-    if not (folder / "fig_results.png").is_file():
-        draw_results(folder, title=f"maxh {case.maxh:g}, " + rf"$\tau$ = {case.dt:g}, $\Phi$ = {case.phi}")
+    ensure_figure(runs, case)
     ticks1 = cpu_ticks()
     if ticks0 and ticks1 and ticks1[1] > ticks0[1] and any(st != "reuse" for st in plan.states.values()):
         steal = (ticks1[0] - ticks0[0]) / (ticks1[1] - ticks0[1])
-        write_atomic(folder / "case.json", json.dumps({"wall_s": time.perf_counter() - t0, "steal": steal}))
+        atomic_write_text(folder / "case.json", json.dumps({"wall_s": time.perf_counter() - t0, "steal": steal}))
     print(f"  case {case.key} done in {time.perf_counter() - t0:.0f} s", flush=True)
     return True
+
+
+def ensure_figure(runs: Path, case: Case) -> Path:
+    """``fig_results.png`` of a case with all four runs finished, drawn if it is missing."""
+    png = runs / case.tag / "fig_results.png"
+    if not png.is_file():
+        draw_results(png.parent, title=f"maxh {case.maxh:g}, " + rf"$\tau$ = {case.dt:g}, $\Phi$ = {case.phi}")
+    return png
+
+
+def finest_case(results: dict) -> Case | None:
+    """The complete (four runs finished) Jaumann case with the smallest maxh, then τ; None if there is none."""
+    complete = [c for c, per in results.items() if c.phi == "jaumann" and len(per) == len(RESULTS_RUNS)]
+    return min(complete, key=lambda c: (c.maxh, c.dt)) if complete else None
 
 
 def collect(runs: Path, cases=CASES) -> dict:
@@ -137,12 +149,14 @@ def plot_convergence(runs: Path, results: dict, path: Path) -> None:
     fig, axes = plt.subplots(2, 3, figsize=(13.0, 7.2))
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.08, top=0.94, wspace=0.25, hspace=0.32)
     panels = dict(zip([r.name for r in RESULTS_RUNS], axes.flat))
+    energy = {(case, name): _read_energy(runs / case.tag / name / "energy.csv")
+              for case, per in results.items() for name in per}
     for r in RESULTS_RUNS:
         ax = panels[r.name]
         for case, per in results.items():
             if r.name not in per:
                 continue
-            e = _read_energy(runs / case.tag / r.name / "energy.csv")
+            e = energy[case, r.name]
             ok = e["t"] > 0
             ls = "-" if case.phi == "jaumann" else (0, (1, 1.2))
             lw = 1.6 if case.dt == 1e-2 else 0.9
@@ -163,7 +177,7 @@ def plot_convergence(runs: Path, results: dict, path: Path) -> None:
         for case, per in results.items():
             if r.name not in per:
                 continue
-            e = _read_energy(runs / case.tag / r.name / "energy.csv")
+            e = energy[case, r.name]
             ls = "-" if case.phi == "jaumann" else (0, (1, 1.2))
             lw = 1.6 if case.dt == 1e-2 else 0.9
             axb.semilogx(e["t"][1:], e["beta_min"][1:], color=r.colour, ls=ls, lw=lw, alpha=0.5 + 0.5 * (case.maxh < 0.3))
@@ -199,6 +213,10 @@ def _f(x, fmt="{:.3f}"):
 
 def _range(lo, hi, digits: int) -> str:
     return "2/3 (fixed)" if lo is None else f"{lo:.{digits}f}–{hi:.{digits}f}"
+
+
+def chk(ok: bool) -> str:
+    return "✓" if ok else "✗"
 
 
 def _ordering(per: dict, key: str) -> str:
@@ -274,7 +292,6 @@ def report(runs: Path, results: dict, md: Path, pngs: dict) -> str:
     for case, per in results.items():
         if len(per) < len(RESULTS_RUNS):
             continue
-        chk = lambda ok: "✓" if ok else "✗"  # noqa: E731
         uh = all(abs(m["U_H_final"] / EXACT["U_H_final"] - 1) < 5e-3 for m in per.values())
         beta = all(abs(per[n][k] / EXACT["beta_final"][n] - 1) < 5e-3 for n in ("be", "lh")
                    for k in ("beta_final_min", "beta_final_max"))
@@ -306,9 +323,8 @@ def report(runs: Path, results: dict, md: Path, pngs: dict) -> str:
               f"{_f(d['t_10'], '{:+.4f}')} | {_f(rel, '{:+.1%}')} | {_f(d['U_H_initial'], '{:+.3f}')} | "
               f"{_f(d['U_H_final'], '{:+.4f}')} |")
     w("")
-    finest = [c for c, per in results.items() if c.phi == "jaumann" and len(per) == len(RESULTS_RUNS)]
-    if finest:
-        fc = min(finest, key=lambda c: (c.maxh, c.dt))
+    fc = finest_case(results)
+    if fc is not None:
         per = results[fc]
         w(f"Ordering at the finest complete Jaumann case ({fc.label()}):\n")
         for key in ("t_17", "t_11.5", "t_10"):
@@ -317,8 +333,7 @@ def report(runs: Path, results: dict, md: Path, pngs: dict) -> str:
     w("## Comparison with the paper\n")
     w("| quantity | paper | exact (NUMERICS §12) | here (finest Jaumann case) |")
     w("|---|---|---|---|")
-    if finest:
-        per = results[fc]
+    if fc is not None:
         u0 = [m["U_H_initial"] for m in per.values()]
         uf = [m["U_H_final"] for m in per.values()]
         ra = [m["R_area"] for m in per.values()]
@@ -338,14 +353,7 @@ def report(runs: Path, results: dict, md: Path, pngs: dict) -> str:
     text = HERE / "paper_results_discussion.md"
     if text.is_file():
         w(text.read_text())
-    md_text = "\n".join(L) + "\n"
-    return md_text
-
-
-def write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    return "\n".join(L) + "\n"
 
 
 def main(argv=None) -> int:
@@ -376,16 +384,15 @@ def main(argv=None) -> int:
     md = args.report
     pngs = {"figure": md.with_name("paper_results_fig_results.png"),
             "convergence": md.with_name("paper_results_convergence.png")}
-    complete = [c for c, per in results.items() if c.phi == "jaumann" and len(per) == len(RESULTS_RUNS)]
-    if not complete:
-        print("error: no case has all four runs finished: nothing to report", file=sys.stderr)
+    best = finest_case(results)
+    if best is None:
+        print("error: no Jaumann case has all four runs finished: nothing to report", file=sys.stderr)
         return 3
-    best = min(complete, key=lambda c: (c.maxh, c.dt))
-    if not (args.runs / best.tag / "fig_results.png").is_file():
-        draw_results(args.runs / best.tag, title=f"maxh {best.maxh:g}, " + rf"$\tau$ = {best.dt:g}, $\Phi$ = {best.phi}")
-    shutil.copyfile(args.runs / best.tag / "fig_results.png", pngs["figure"])
+    tmp = pngs["figure"].with_name(f".{pngs['figure'].name}.tmp")
+    shutil.copyfile(ensure_figure(args.runs, best), tmp)
+    os.replace(tmp, pngs["figure"])
     plot_convergence(args.runs, results, pngs["convergence"])
-    write_atomic(md, report(args.runs, results, md, pngs))
+    atomic_write_text(md, report(args.runs, results, md, pngs))
     print(f"report: {md} (+ {', '.join(p.name for p in pngs.values())})")
     return 0 if ok else 1
 

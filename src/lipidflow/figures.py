@@ -555,12 +555,15 @@ def render_surface(tris: np.ndarray, beta: np.ndarray, *, extent: float = 1.5, s
     return np.asarray(fig.canvas.buffer_rgba()).copy()
 
 
-def _read_energy(path: Path) -> dict[str, np.ndarray]:
+def _read_energy(path: Path, keys: Sequence[str] | None = ("t", "U_H", "beta_min", "beta_max")
+                 ) -> dict[str, np.ndarray]:
+    """Columns of an energy.csv as arrays: those of ``keys`` that it has (None: all of them)."""
     import csv
 
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
-    keys = [k for k in ("t", "U_H", "beta_min", "beta_max") if rows and k in rows[0]]
+    have = list(rows[0]) if rows else []
+    keys = have if keys is None else [k for k in keys if k in have]
     return {k: np.array([float(r[k]) for r in rows]) for k in keys}
 
 
@@ -570,15 +573,10 @@ def run_metrics(folder: Path, levels: Sequence[float] = SNAPSHOT_LEVELS) -> dict
     ``t_<level>``: first time U_H falls to each level (:func:`crossing_time`, linear interpolation; None if
     never); U_H at t = 0 and at the end; the area-equivalent radius sqrt(A/4π) and the volume-equivalent radius
     (3V/4π)^(1/3) at the end (equal for a sphere); β over the whole run and at the end (None for NSH, β ≡ 2/3);
-    the largest |area drift|,
-    the largest step-to-step increase of the total energy; cost (DOFs, steps, wall time).
+    the largest |area drift|, the largest step-to-step increase of the total energy; cost (DOFs, steps, wall time).
     """
-    import csv
-
     folder = Path(folder)
-    with open(folder / "energy.csv", newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    col = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    col = _read_energy(folder / "energy.csv", keys=None)
     summary = json.loads((folder / "summary.json").read_text())
     t, U = col["t"], col["U_H"]
     out = {f"t_{lv:g}": crossing_time(t, U, lv) for lv in levels}

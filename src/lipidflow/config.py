@@ -244,18 +244,25 @@ def _check_values(cfg: RunConfig, source: str) -> None:
             raise ConfigError(f"{source}: surface.path: mesh file '{p}' does not exist")
 
 
+def read_toml(path: Path, what: str) -> dict:
+    """The table of a TOML file; ConfigError (one line, naming ``what`` and the file) if it is missing or not
+    valid TOML."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{what} '{path}' does not exist")
+    try:
+        return tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{what} '{path}': not valid TOML: {exc}") from None
+
+
 def load_config(path: str | Path, overrides: list[str] = ()) -> RunConfig:
     """Read a TOML file, apply ``KEY=VALUE`` overrides (dotted keys) and validate.
 
     A relative ``surface.path`` is resolved against the config file's folder.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config file '{path}' does not exist")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"config file '{path}': not valid TOML: {exc}") from None
+    data = read_toml(path, "config file")
     data = apply_overrides(data, overrides, str(path))
     surf = data.get("surface")
     if isinstance(surf, dict) and isinstance(surf.get("path"), str) and not Path(surf["path"]).is_absolute():

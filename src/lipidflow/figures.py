@@ -16,14 +16,13 @@ import json
 import math
 import os
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
-from .config import ConfigError, RunConfig, apply_overrides, parse_config
+from .config import ConfigError, RunConfig, apply_overrides, parse_config, read_toml
 from .models.parameters import TWO_THIRDS, double_well
 from .simulation import RunFailed, Simulation, prepare_output
 
@@ -348,7 +347,7 @@ def run_state(folder: Path, cfg: RunConfig) -> tuple[str, str]:
         return "conflict", "exists and is not a directory"
     try:
         summary = json.loads((folder / "summary.json").read_text())
-        stored = parse_config(tomllib.loads((folder / "config.toml").read_text()), str(folder / "config.toml"))
+        stored = parse_config(read_toml(folder / "config.toml", "config file"), str(folder / "config.toml"))
     except (OSError, ValueError, ConfigError):
         return "conflict", "holds no readable summary.json/config.toml"
     if summary.get("status") != "finished":

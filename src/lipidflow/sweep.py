@@ -50,13 +50,12 @@ import socket
 import subprocess
 import sys
 import time
-import tomllib
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 from typing import Any, Callable
 
-from .config import ConfigError, apply_overrides, load_config
+from .config import ConfigError, apply_overrides, load_config, read_toml
 from .io.files import atomic_write_text
 
 __all__ = ["SweepSpec", "SweepRun", "load_sweep", "run_name", "toml_value", "run_sweep", "fit_cluster", "run_command",
@@ -154,12 +153,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep file; every combination's config is validated (raise ConfigError, one line)."""
     path = Path(path)
     src = f"sweep '{path}'"
-    if not path.is_file():
-        raise ConfigError(f"sweep file '{path}' does not exist")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"sweep file '{path}': not valid TOML: {exc}") from None
+    data = read_toml(path, "sweep file")
     for k in data:
         if k not in ("base", "sweep"):
             raise ConfigError(f"{src}: unknown key '{k}' (expected base = \"case.toml\" and a [sweep] table)")
@@ -175,7 +169,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         base_cfg = load_config(base)
     except ConfigError as exc:
         raise ConfigError(f"{src}: base: {exc}") from None
-    raw_base = tomllib.loads(base.read_text())
+    raw_base = read_toml(base, "config file")
     table = data.get("sweep")
     if table is None:
         raise ConfigError(f"{src}: missing required table [sweep] (lists under quoted dotted keys, "

@@ -153,30 +153,28 @@ def figure_results_cmd(
     typer.echo(f"figure: {res['figure'][0]} (+ .pdf) in {res['wall_time_s']:.0f} s")
 
 
-@figure_app.command("double-well")
-def figure_double_well_cmd(out: FigOutOpt = Path("runs/figures"), force: FigForceOpt = False) -> None:
-    """Fig. DW: the double-well potential f(beta) of eq. DW; writes fig_double_well.png/.pdf."""
+def _draw_figure(name: str, out: Path, force: bool) -> None:
+    """Run ``figures.<name>(out, force=…)``; a ConfigError (existing file without --force, bad --out) exits 2."""
+    from . import figures
     from .config import ConfigError
-    from .figures import figure_double_well
 
     try:
-        paths = figure_double_well(out, force=force)
+        paths = getattr(figures, name)(out, force=force)
     except ConfigError as exc:
         _fail(str(exc), EXIT_BAD_INPUT)
     typer.echo(f"figure: {paths[0]} (+ .pdf)")
+
+
+@figure_app.command("double-well")
+def figure_double_well_cmd(out: FigOutOpt = Path("runs/figures"), force: FigForceOpt = False) -> None:
+    """Fig. DW: the double-well potential f(beta) of eq. DW; writes fig_double_well.png/.pdf."""
+    _draw_figure("figure_double_well", out, force)
 
 
 @figure_app.command("ldg-density")
 def figure_ldg_density_cmd(out: FigOutOpt = Path("runs/figures"), force: FigForceOpt = False) -> None:
     """Fig. LdGInBetaAndH: the energy density of eq. LdGReduced__hatH0_equals_0; writes fig_ldg_density.png/.pdf."""
-    from .config import ConfigError
-    from .figures import figure_ldg_density
-
-    try:
-        paths = figure_ldg_density(out, force=force)
-    except ConfigError as exc:
-        _fail(str(exc), EXIT_BAD_INPUT)
-    typer.echo(f"figure: {paths[0]} (+ .pdf)")
+    _draw_figure("figure_ldg_density", out, force)
 
 
 @app.command()

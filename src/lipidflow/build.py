@@ -15,9 +15,10 @@ from .io.checkpoint import config_fingerprint, load_checkpoint
 from .io.rundir import RunDir
 from .io.writers import (CheckpointWriter, EnergyWriter, PlotWriter, Progress, SummaryWriter, TimingsWriter,
                          VTKWriter)
-from .loop import HalveDt, IterationInterval, Simulation, TimeInterval
+from .loop import AdaptiveDt, HalveDt, IterationInterval, Simulation, TimeInterval
 from .models import get_model
 from .timestepping.ale import ALEStepper
+from .timestepping.bdf2 import BDF2Stepper
 
 __all__ = ["build_surface", "build_model", "build_stepper", "build_simulation", "available_inverse",
            "SUMMARY_EVERY"]
@@ -59,8 +60,9 @@ def available_inverse(name: str) -> str:
 
 def build_stepper(cfg: RunConfig, model, surface) -> ALEStepper:
     sv = cfg.solver
-    return ALEStepper(model, surface, cfg.time.dt, area_correction=sv.area_correction,
-                      inverse=available_inverse(sv.inverse), beta_iterations=sv.beta_iterations)
+    cls = BDF2Stepper if cfg.time.scheme == "bdf2" else ALEStepper
+    return cls(model, surface, cfg.time.dt, area_correction=sv.area_correction,
+               inverse=available_inverse(sv.inverse), beta_iterations=sv.beta_iterations)
 
 
 def initial_values(cfg: RunConfig, stepper: ALEStepper) -> dict:
@@ -111,8 +113,10 @@ def build_simulation(cfg: RunConfig, out: Path | str | None = None, *, resume: b
     stepper = build_stepper(cfg, model, surface)
     tc, oc = cfg.time, cfg.output
     policy = HalveDt(tc.max_halvings, log=rundir.log if rundir else None) if tc.on_failure == "halve_dt" else None
+    controller = (AdaptiveDt(tc.tol, tc.dt_min, tc.dt_max, stepper.order, log=rundir.log if rundir else None)
+                  if tc.adaptive else None)
     sim = Simulation(model, surface, stepper, t_end=tc.t_end, max_steps=tc.max_steps,
-                     min_angle_deg=cfg.solver.min_angle_deg, failure_policy=policy)
+                     min_angle_deg=cfg.solver.min_angle_deg, failure_policy=policy, controller=controller)
     if rundir is not None:
         sim.add_callback(EnergyWriter(rundir / "energy.csv"), _schedule(oc, "csv"), final=True)
         sim.add_callback(TimingsWriter(rundir / "timings.csv"))

@@ -116,14 +116,29 @@ class InitialConfig(_Strict):
 
 
 class TimeConfig(_Strict):
-    """``[time]``: step τ up to t_end (or max_steps); on_failure = "halve_dt" retries a failed step with τ/2
-    (at most max_halvings times in a run) and keeps the smaller τ."""
+    """``[time]``: step τ up to t_end (or max_steps); scheme = "euler" (the paper's backward-Euler ALE step with
+    Lie splitting, BGN mesh motion) or "bdf2" (variable-step BDF2, normal mesh motion; docs/numerics.md §15).
+    adaptive = true controls τ by the estimated local error: tol is the relative RMS error allowed per step, dt
+    the first step, dt_min/dt_max the bounds. on_failure = "halve_dt" retries a failed step with τ/2 (at most
+    max_halvings times in a run) and keeps the smaller τ."""
 
     dt: Annotated[float, Field(gt=0, le=1.0)] = 1e-3
     t_end: NonNegative = 10.0
     max_steps: Annotated[int, Field(ge=0)] | None = None
+    scheme: Literal["euler", "bdf2"] = "euler"
+    adaptive: bool = False
+    tol: Annotated[float, Field(gt=0, lt=1)] = 1e-4
+    dt_min: Annotated[float, Field(gt=0, le=1.0)] = 1e-7
+    dt_max: Annotated[float, Field(gt=0, le=1.0)] = 0.1
     on_failure: Literal["stop", "halve_dt"] = "stop"
     max_halvings: Annotated[int, Field(ge=1, le=20)] = 4
+
+    @model_validator(mode="after")
+    def _dt_bounds(self):
+        if self.adaptive and not self.dt_min <= self.dt <= self.dt_max:
+            raise ValueError(f"adaptive steps need dt_min <= dt <= dt_max: dt_min = {self.dt_min:g}, "
+                             f"dt = {self.dt:g}, dt_max = {self.dt_max:g}")
+        return self
 
 
 _CADENCES = {"csv": 1, "vtk": 50, "checkpoint": 100}  # default steps between energy.csv rows / frames / checkpoints

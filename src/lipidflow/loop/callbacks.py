@@ -88,9 +88,6 @@ class HalveDt:
         self.max_halvings, self.halvings = max_halvings, 0
         self.log = log or (lambda _msg: None)
 
-    def before_step(self, sim):
-        return sim.stepper.state_arrays()
-
     def retry(self, sim, exc: RunFailed, snapshot) -> bool:
         if self.halvings >= self.max_halvings:
             raise RunFailed(f"{exc} (after {self.halvings} halvings of dt)") from None

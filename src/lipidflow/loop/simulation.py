@@ -55,12 +55,16 @@ class Simulation:
     """
 
     def __init__(self, model, surface, stepper: ALEStepper, *, t_end: float, max_steps: int | None = None,
-                 min_angle_deg: float = 1.0, checks: list[Callable] | None = None, failure_policy=None):
+                 min_angle_deg: float = 1.0, checks: list[Callable] | None = None, failure_policy=None,
+                 controller=None):
         self.model, self.surface, self.stepper = model, surface, stepper
         self.state = stepper.state
         self.t_end, self.max_steps = float(t_end), max_steps
         self.checks = default_checks(min_angle_deg) if checks is None else list(checks)
         self.failure_policy = failure_policy
+        self.controller = controller   # AdaptiveDt: accepts or rejects each step by its local error
+        if controller is not None and stepper.estimator is None:
+            stepper.enable_error_estimate()
         self.record = EnergyRecord(model, surface, self.state)
         self.ledger = EnergyLedger()
         self.clock = Clock(dt=stepper.dt)
@@ -101,15 +105,16 @@ class Simulation:
         self.resumed_from = self.clock.step
         for e in self.entries:
             e.callback.restore(meta)
-        if self.failure_policy is not None:
-            self.failure_policy.restore(meta)
+        for part in (self.failure_policy, self.controller):
+            if part is not None:
+                part.restore(meta)
         self._evaluate()
 
     def checkpoint_meta(self) -> dict:
         """What a resumption needs besides the state arrays: clock, energy ledger, wall time, the callbacks'."""
         meta = {"step": self.clock.step, "t": self.clock.t, "E_prev": self.ledger.E_prev,
                 "max_increase": self.ledger.max_increase, "wall_time_s": self.wall_time()}
-        for part in (*(e.callback for e in self.entries), self.failure_policy):
+        for part in (*(e.callback for e in self.entries), self.failure_policy, self.controller):
             if part is not None:
                 meta.update(part.checkpoint_meta())
         return meta
@@ -148,15 +153,17 @@ class Simulation:
 
     def step(self) -> None:
         """Take one accepted step (retried by the failure policy if it fails), record it, run the callbacks."""
-        policy = self.failure_policy
+        policy, ctrl = self.failure_policy, self.controller
         while True:
-            snapshot = policy.before_step(self) if policy is not None else None
+            snapshot = self.stepper.state_arrays() if (policy is not None or ctrl is not None) else None
             try:
                 tim, t_diag = self._try_step()
-                break
             except RunFailed as exc:
                 if policy is None or not policy.retry(self, exc, snapshot):
                     raise
+                continue
+            if ctrl is None or ctrl.judge(self, snapshot):
+                break
         c, d = self.clock, self.diagnostics
         c.step += 1
         dt = self.stepper.dt_previous
@@ -216,8 +223,8 @@ class Simulation:
 
     def summary_items(self) -> dict:
         """Summary values of the components (energy law, τ halvings, checkpoint cost, message)."""
-        out = {"max_energy_increase": self.ledger.max_increase, "dt_halvings": 0}
-        for part in (self.failure_policy, *(e.callback for e in self.entries)):
+        out = {"max_energy_increase": self.ledger.max_increase, "dt_halvings": 0, "rejected_steps": 0}
+        for part in (self.failure_policy, self.controller, *(e.callback for e in self.entries)):
             if part is not None:
                 out.update(part.summary_items())
         if self.message:

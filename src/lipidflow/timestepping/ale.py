@@ -43,6 +43,9 @@ class ALEStepper:
     (docs/numerics.md §5), ``step`` advances it, ``state_arrays``/``load_state`` are the restart format.
     """
 
+    scheme = "euler"
+    order = 1   # of the scheme; the local-error estimate uses it
+
     def __init__(self, model: Model, surface: Surface, dt: float, area_correction: bool = True,
                  inverse: str = "pardiso", beta_iterations: int = 1):
         self.model, self.surface = model, surface
@@ -70,6 +73,14 @@ class ALEStepper:
                                   self.area_rate)
         self.fes = self.system.fes
         self.step_count = 0
+        self.estimator = None     # LocalErrorEstimator when the step size is error-controlled
+        self.local_error: float | None = None
+
+    def enable_error_estimate(self) -> None:
+        """Estimate the local error of every step (``local_error``; docs/numerics.md §15.3)."""
+        from .error import LocalErrorEstimator
+
+        self.estimator = LocalErrorEstimator(self, self.order)
 
     def set_dt(self, dt: float) -> None:
         self.tau.Set(dt)
@@ -114,9 +125,21 @@ class ALEStepper:
         if self.gauss is not None:
             self.gauss.update()
         st.A0 = self.surface.area()
+        if self.estimator is not None:
+            self.estimator.reset()
 
     def step(self) -> StepTimings:
-        """Advance one step: sub-steps and the fluid system on Γ_h^n, then move the mesh X^{n+1} = X^n + d."""
+        """Advance one step (``local_error`` is then its estimated local error, or None without an estimator)."""
+        if self.estimator is None:
+            return self._advance()
+        tau = self.dt
+        self.estimator.begin()
+        tim = self._advance()
+        self.local_error = self.estimator.finish(tau)
+        return tim
+
+    def _advance(self) -> StepTimings:
+        """Sub-steps and the fluid system on Γ_h^n, then move the mesh X^{n+1} = X^n + d."""
         t_start = time.perf_counter()
         s, st, sysm = self.surface, self.state, self.system
         for sub in self.substeps:   # φ^{n+1} on Γ_h^n first (Lie splitting, §7)
@@ -162,6 +185,8 @@ class ALEStepper:
         out = self.state.arrays()
         out["scalars"] = np.array([self.state.A0, self.tau.Get(), self.tau_prev.Get(), float(self.step_count),
                                    float(self.state.dissipation)])
+        if self.estimator is not None:
+            out.update(self.estimator.arrays())
         return out
 
     def load_state(self, arrays: dict) -> None:
@@ -173,5 +198,7 @@ class ALEStepper:
         self.tau_prev.Set(float(tau_prev))
         self.step_count = int(steps)
         self.state.dissipation = float(diss)
+        if self.estimator is not None:
+            self.estimator.load(arrays)
         if self.gauss is not None:
             self.gauss.update()

@@ -12,10 +12,11 @@ from ..models.base import Fields, Model
 __all__ = ["FluidSystem", "model_fields"]
 
 
-def model_fields(model: Model, state: State, V, H) -> Fields:
-    """The stress arguments on Γ_h^n: (V, H) (trial functions or GridFunctions), the explicit geometry, β
-    (2/3 for a model without it), K_h and the extra fields."""
-    return Fields.on(state.surface, V, H, state.fields, state.K)
+def model_fields(model: Model, state: State, V, H, fields: dict | None = None) -> Fields:
+    """The stress arguments on the current surface: (V, H) (trial functions or GridFunctions), the explicit
+    geometry, β (2/3 for a model without it), K_h and the extra fields (``fields`` replaces the state's, e.g. by
+    their extrapolations)."""
+    return Fields.on(state.surface, V, H, state.fields if fields is None else fields, state.K)
 
 
 class FluidSystem:
@@ -44,7 +45,7 @@ class FluidSystem:
         self.n_rot = 3 if (rho == 0 and model.rigid_rotations_free()) else 0
         bnd = mesh.Boundaries(BND)
         extra = [ngs.NumberSpace(mesh, definedon=bnd) for _ in range(self.n_trans + self.n_rot)]
-        self.fes = ngs.FESpace([Xs, Qs, Ss, Xs, *extra])
+        self.fes = ngs.FESpace([Xs, Qs, Ss, self.mesh_space(spaces), *extra])
         self.solution = ngs.GridFunction(self.fes)
         self._build_forms()
 
@@ -64,24 +65,47 @@ class FluidSystem:
     def d(self):
         return self.solution.components[3]
 
+    # The scheme-specific parts are hooks (the BDF2 system of bdf2.py overrides them); the stress loop and the
+    # rigid-motion multipliers are shared.
+    def mesh_space(self, spaces):
+        """Space of the mesh unknown: the displacement d ∈ [P2]³ (BGN, (F3)–(F4))."""
+        return spaces[0]
+
+    def stress_fields(self, V, H) -> Fields:
+        return model_fields(self.model, self.state, V, H)
+
+    def inertia_terms(self, V, W):
+        """ρ/τ(V − V^n, W) + ρ(G(V)w^n, W), w^n = V^n − d^n/τ_{n−1}: (lhs, rhs) lists."""
+        rho, st, tau = self.model.rho, self.state, self.tau
+        w = st.V - st.d / self.tau_prev
+        return ([rho / tau * ngs.InnerProduct(V, W), rho * ngs.InnerProduct(G(V) * w, W)],
+                [rho / tau * ngs.InnerProduct(st.V, W)])
+
+    def mesh_terms(self, V, H, d, psi, Y, nu):
+        """(F3) and (F4): the lhs list and the rhs (one term, summed with the area feedback's)."""
+        tau = self.tau
+        return ([H * ngs.InnerProduct(nu, Y) + ngs.InnerProduct(G(d), G(Y)),
+                 (ngs.InnerProduct(d, nu) / tau - ngs.InnerProduct(V, nu)) * psi],
+                -div_C(Y))
+
     def _build_forms(self):
-        m, st, tau = self.model, self.state, self.tau
+        m, st = self.model, self.state
         s = st.surface
-        rho = m.rho
         trials, tests = self.fes.TrialFunction(), self.fes.TestFunction()
         V, p, H, d = trials[:4]
         W, q, psi, Y = tests[:4]
-        f = model_fields(m, st, V, H)
+        f = self.stress_fields(V, H)
         nu = f.nu
         dS = s.ds(quadrature.SYSTEM)
         GW, nW = G(W), n_of(W, nu)
-        w = st.V - st.d / self.tau_prev
         # one integrator per term: NGSolve assembles small compiled integrands ~3x faster than one big sum
+        lhs_m, rhs_m = self.mesh_terms(V, H, d, psi, Y, nu)
         lhs = [p * div_C(W) + div_C(V) * q]
-        rhs = [-div_C(Y) + self.area_rate * q]
-        if rho:
-            lhs += [rho / tau * ngs.InnerProduct(V, W), rho * ngs.InnerProduct(G(V) * w, W)]
-            rhs += [rho / tau * ngs.InnerProduct(st.V, W)]
+        rhs = [rhs_m + self.area_rate * q]
+        if m.rho:
+            lhs_i, rhs_i = self.inertia_terms(V, W)
+            lhs += lhs_i
+            rhs += rhs_i
         for stress in m.stresses():
             for (sig, eta), out, sign in ((stress.implicit(f), lhs, 1.0), (stress.explicit(f), rhs, -1.0)):
                 term = None
@@ -91,8 +115,7 @@ class FluidSystem:
                     term = ngs.InnerProduct(eta, nW) if term is None else term + ngs.InnerProduct(eta, nW)
                 if term is not None:
                     out.append(sign * term)
-        lhs.append(H * ngs.InnerProduct(nu, Y) + ngs.InnerProduct(G(d), G(Y)))          # (F3)
-        lhs.append((ngs.InnerProduct(d, nu) / tau - ngs.InnerProduct(V, nu)) * psi)     # (F4)
+        lhs += lhs_m
         # rigid-motion multipliers (Stokes limit)
         mult_tr, mult_te = trials[4:], tests[4:]
         X = s.position
@@ -110,16 +133,18 @@ class FluidSystem:
         for term in rhs:
             self.f += term.Compile() * dS
 
-    def dissipation_rate(self) -> float:
-        """D = Σ_dissipative (σ(V), G(V)) + (η(V), n(V)) (paper, section energy_rate), V = V^{n+1} on Γ_h^n."""
-        f = model_fields(self.model, self.state, self.V, self.H)
+    def dissipation_rate(self, V=None, H=None) -> float:
+        """D = Σ_dissipative (σ(V), G(V)) + (η(V), n(V)) (paper, section energy_rate) on the current surface;
+        V, H default to the solution V^{n+1}, H^{n+1} (Euler: evaluated on Γ_h^n)."""
+        V = self.V if V is None else V
+        f = self.stress_fields(V, self.H if H is None else H)
         total = ngs.CF(0.0)
         for stress in self.model.stresses():
             if not stress.dissipative:
                 continue
             sig, eta = stress.implicit(f)
             if sig is not None:
-                total += ngs.InnerProduct(sig, G(self.V))
+                total += ngs.InnerProduct(sig, G(V))
             if eta is not None:
-                total += ngs.InnerProduct(eta, n_of(self.V, f.nu))
+                total += ngs.InnerProduct(eta, n_of(V, f.nu))
         return float(self.state.surface.integrate(total, order=quadrature.DIAGNOSTIC))

@@ -1,0 +1,228 @@
+"""The second-order scheme ``time.scheme = "bdf2"`` (docs/numerics.md §15): variable-step BDF2 for V, X and the
+extra fields, linearly implicit on the surface extrapolated to t^{n+1}, with a normal mesh velocity.
+
+Step n → n+1 (τ = τ_n, ω = τ_n/τ_{n−1}, (α₀, α₁, α₂) of :func:`bdf2_coefficients`; the first step is BDF1):
+
+1. move the mesh to the extrapolated surface Γ̃ = X^n + ω d^n and take its P2 normal field N;
+2. solve (B1)–(B4) there for (V, p̃, H, e) with the extrapolated relative velocity w̃ and fields φ̃;
+3. move to X^{n+1} = Γ̃ + e, so d^{n+1} = ω d^n + e; V_o^{n+1} = (α₀X^{n+1} + α₁X^n + α₂X^{n−1})/τ is the
+   L² projection of (V^{n+1}·ν)ν (B4);
+4. the BDF2 sub-step of each extra field on Γ^{n+1} with w^{n+1} = V^{n+1} − V_o^{n+1}, H^{n+1}, K_h^{n+1}, g(φ̃).
+
+Why the mesh moves normally (no BGN tangential motion as in the Euler scheme): BGN's tangential redistribution
+contracts the distance to its equilibrium mesh by a fixed factor per *step* (0.975 on the l = 2 test mesh), not
+per unit time, so the mesh at time t — and with it the spatial error — depends on the number of steps. That is a
+first-order (initially sub-first-order) error in τ which no time-stepping formula removes (§15.1).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import ngsolve as ngs
+
+from ..discretization import quadrature
+from ..discretization.spaces import BND
+from ..discretization.surface_ops import G, div_C, grad_s
+from .ale import ALEStepper, SolveError, StepTimings
+from .fluid import FluidSystem, model_fields
+
+__all__ = ["BDF2Stepper", "bdf2_coefficients"]
+
+
+def bdf2_coefficients(omega: float) -> tuple[float, float, float]:
+    """(α₀, α₁, α₂) of the variable-step BDF2 derivative (α₀u^{n+1} + α₁u^n + α₂u^{n−1})/τ_n, ω = τ_n/τ_{n−1};
+    ω = 0 gives BDF1 (backward Euler)."""
+    return (1 + 2 * omega) / (1 + omega), -(1 + omega), omega**2 / (1 + omega)
+
+
+class _BDF2System(FluidSystem):
+    """(B1)–(B4) of docs/numerics.md §15 on Γ̃ (the mesh is there while assembling); mesh unknown e ∈ [P2]³,
+    X^{n+1} = Γ̃ + e; N is the P2 normal field of Γ̃ (the curvature equation is tested with ψN)."""
+
+    def __init__(self, stepper: "BDF2Stepper"):
+        self.c, self.hist, self.N = stepper.coef, stepper.hist, stepper.N
+        self.fields_tilde = stepper.fields_tilde
+        super().__init__(stepper.model, stepper.state, (stepper.Xs, stepper.Qs, stepper.Ss), stepper.tau,
+                         stepper.tau_prev, stepper.area_rate)
+
+    def stress_fields(self, V, H):
+        return model_fields(self.model, self.state, V, H, self.fields_tilde)
+
+    def inertia_terms(self, V, W):
+        """ρ/τ(α₀V + α₁V^n + α₂V^{n−1}, W) + ρ(G(V)w̃, W), w̃ = (1 + ω)w^n − ωw^{n−1}."""
+        c, h, st, tau, rho = self.c, self.hist, self.state, self.tau, self.model.rho
+        w_tilde = (1 + c["omega"]) * h["w"] - c["omega"] * h["w_prev"]
+        return ([rho * c["a0"] / tau * ngs.InnerProduct(V, W), rho * ngs.InnerProduct(G(V) * w_tilde, W)],
+                [-rho / tau * ngs.InnerProduct(c["a1"] * st.V + c["a2"] * h["V_prev"], W)])
+
+    def mesh_terms(self, V, H, e, psi, Y, nu):
+        """(B3) (Hν, ψN) + (G(e), G(ψN)) = −(Div_C(ψN), 1)  (H ν = Δ X^{n+1}, tested with normal fields ψN);
+        (B4) ((α₀e + (α₀ω − α₂)d^n)/τ − (V·ν)ν, Y) = 0  (V_o^{n+1} = the L² projection of the normal velocity)."""
+        c, N, tau, st = self.c, self.N, self.tau, self.state
+        G_psiN = ngs.OuterProduct(N, grad_s(psi)) + psi * G(N)
+        div_psiN = ngs.InnerProduct(grad_s(psi), N) + psi * div_C(N)
+        lhs = [H * ngs.InnerProduct(nu, N) * psi + ngs.InnerProduct(G(e), G_psiN),
+               ngs.InnerProduct(c["a0"] / tau * e - ngs.InnerProduct(V, nu) * nu, Y)]
+        rhs = -div_psiN - (c["a0"] * c["omega"] - c["a2"]) / tau * ngs.InnerProduct(st.d, Y)
+        return lhs, rhs
+
+
+class _BDF2FieldStep:
+    r"""The BDF2 sub-step of one extra field φ on Γ^{n+1} (after the fluid step; docs/numerics.md §15 (B5)):
+    m/τ(α₀φ + α₁φ^n + α₂φ^{n−1}, ψ) + m(∇φ·w^{n+1}, ψ) + L(∇φ, ∇ψ) − (g(φ̃; H^{n+1}, K_h^{n+1}) φ, ψ) = 0."""
+
+    def __init__(self, spec, stepper: "BDF2Stepper"):
+        st, Ss, c = stepper.state, stepper.Ss, stepper.coef
+        self.spec, self.state, self.space, self.inverse = spec, st, Ss, stepper.inverse
+        self.tau, self.c = stepper.tau, c
+        self.phi = st.fields[spec.name]
+        self.phi_n = ngs.GridFunction(Ss, f"{spec.name}_n")
+        self.phi_prev = stepper.hist[f"{spec.name}_prev"]
+        self.phi_prev_old = ngs.GridFunction(Ss, f"{spec.name}_prev_old")
+        self.w = stepper.hist["w"]
+        m, L = spec.mobility, spec.diffusion
+        b, psi = Ss.TnT()
+        dS = st.surface.ds(quadrature.SYSTEM)
+        self.a = ngs.BilinearForm(Ss)
+        self.a += (m * c["a0"] / self.tau * b * psi + m * ngs.InnerProduct(grad_s(b), self.w) * psi).Compile() * dS
+        if L:
+            self.a += (L * ngs.InnerProduct(grad_s(b), grad_s(psi))).Compile() * dS
+        if spec.reaction is not None:
+            self.a += (-spec.reaction(stepper.fields_tilde_n[spec.name], st.H, st.K) * b * psi).Compile() * dS
+        self.f = ngs.LinearForm(Ss)
+        self.f += (-m / self.tau * (c["a1"] * self.phi_n + c["a2"] * self.phi_prev) * psi).Compile() * dS
+
+    def solve(self) -> None:
+        self.phi_n.vec.data = self.phi.vec
+        with ngs.TaskManager():
+            self.a.Assemble()
+            self.f.Assemble()
+            self.phi.vec.data = self.a.mat.Inverse(self.space.FreeDofs(), inverse=self.inverse) * self.f.vec
+        self.phi_prev_old.vec.data = self.phi_prev.vec
+        self.phi_prev.vec.data = self.phi_n.vec
+
+    def rate_dissipation(self) -> float:
+        """c‖φ̇‖² with the BDF2 rate φ̇ = (α₀φ^{n+1} + α₁φ^n + α₂φ^{n−1})/τ + ∇φ^{n+1}·w^{n+1} on Γ^{n+1}."""
+        if not self.spec.dissipation:
+            return 0.0
+        c = self.c
+        rate = ((c["a0"] * self.phi + c["a1"] * self.phi_n + c["a2"] * self.phi_prev_old) / self.tau
+                + ngs.InnerProduct(grad_s(self.phi), self.w))
+        return self.spec.dissipation * float(self.state.surface.integrate(rate * rate, quadrature.DIAGNOSTIC))
+
+
+class BDF2Stepper(ALEStepper):
+    """:class:`ALEStepper` with the variable-step BDF2 scheme (docs/numerics.md §15). Its restart arrays add
+    the history V^{n−1}, w^n, w^{n−1}, φ^{n−1} and A^{n−1}."""
+
+    scheme = "bdf2"
+    order = 2   # of the scheme; the local-error estimate uses it
+
+    def __init__(self, model, surface, dt: float, area_correction: bool = True, inverse: str = "pardiso",
+                 beta_iterations: int = 1):
+        super().__init__(model, surface, dt, area_correction, inverse, beta_iterations)
+        self.coef = {k: ngs.Parameter(v) for k, v in zip(("a0", "a1", "a2", "omega"), (1.0, -1.0, 0.0, 0.0))}
+        Xs, Ss, st = self.Xs, self.Ss, self.state
+        self.hist = {"V_prev": ngs.GridFunction(Xs, "V_prev"), "w": ngs.GridFunction(Xs, "w"),
+                     "w_prev": ngs.GridFunction(Xs, "w_prev")}
+        for spec in self.specs:
+            self.hist[f"{spec.name}_prev"] = ngs.GridFunction(Ss, f"{spec.name}_prev")
+        self.N = ngs.GridFunction(Xs, "N")   # P2 normal field of Γ̃ (local projection of ν)
+        om = self.coef["omega"]
+        # φ̃ = (1 + ω)φ^n − ωφ^{n−1}: in the fluid step (φ = φ^n then) and in the field step's reaction (a copy of
+        # φ^n, because the field step overwrites φ before assembling)
+        self.fields_tilde = {name: (1 + om) * gf - om * self.hist[f"{name}_prev"] for name, gf in st.fields.items()}
+        self._phi_n = {name: ngs.GridFunction(Ss, f"{name}_tilde_n") for name in st.fields}
+        self._phi_nm1 = {name: ngs.GridFunction(Ss, f"{name}_tilde_nm1") for name in st.fields}
+        self.fields_tilde_n = {name: (1 + om) * self._phi_n[name] - om * self._phi_nm1[name] for name in st.fields}
+        self.system = _BDF2System(self)
+        self.fes = self.system.fes
+        self.substeps = [_BDF2FieldStep(spec, self) for spec in self.specs if not spec.frozen]
+        self.A_prev = 0.0
+
+    def initialize(self, *args, **kwargs) -> None:
+        super().initialize(*args, **kwargs)
+        st = self.state
+        self.hist["V_prev"].vec.data = st.V.vec
+        self.hist["w"].vec.data = st.V.vec      # V_o^0 = 0
+        self.hist["w_prev"].vec.data = st.V.vec
+        for name, gf in st.fields.items():
+            self.hist[f"{name}_prev"].vec.data = gf.vec
+        self.A_prev = self.surface.area()
+
+    def _advance(self) -> StepTimings:
+        t_start = time.perf_counter()
+        s, st, sysm, h = self.surface, self.state, self.system, self.hist
+        tau = self.dt
+        omega = tau / self.tau_prev.Get() if self.step_count else 0.0
+        a0, a1, a2 = bdf2_coefficients(omega)
+        for k, v in zip(("a0", "a1", "a2", "omega"), (a0, a1, a2, omega)):
+            self.coef[k].Set(v)
+        An = s.area()
+        shift = st.d.vec.CreateVector()
+        shift.data = omega * st.d.vec
+        s.move(shift)                                   # Γ̃ = X^n + ω d^n
+        self.N.Set(s.normal, definedon=s.mesh.Boundaries(BND))
+        if self.area_correction:   # BDF2 of the area with A^{n+1} = A₀ (docs/numerics.md §15)
+            self.area_rate.Set((a0 * st.A0 + a1 * An + a2 * self.A_prev) / (tau * s.area()))
+        try:
+            with ngs.TaskManager():
+                sysm.a.Assemble()
+                sysm.f.Assemble()
+                t1 = time.perf_counter()
+                try:
+                    inv = sysm.a.mat.Inverse(inverse=self.inverse)
+                except Exception as exc:  # noqa: BLE001 - the solver's own message is kept
+                    raise SolveError(f"factorisation failed: {exc}") from exc
+                t2 = time.perf_counter()
+                sysm.solution.vec.data = inv * sysm.f.vec
+                t3 = time.perf_counter()
+            if not np.all(np.isfinite(sysm.solution.vec.FV().NumPy())):
+                raise SolveError("linear solve returned non-finite values")
+        except SolveError:
+            shift.data = -omega * st.d.vec
+            s.move(shift)                               # back to Γ^n: the state is unchanged
+            raise
+        e = sysm.d.vec
+        s.move(e)                                       # X^{n+1} = Γ̃ + e
+        if self.gauss is not None:
+            self.gauss.update()
+        for name, gf in st.fields.items():
+            self._phi_n[name].vec.data = gf.vec
+            self._phi_nm1[name].vec.data = h[f"{name}_prev"].vec
+        h["V_prev"].vec.data = st.V.vec
+        st.V.vec.data = sysm.V.vec
+        st.H.vec.data = sysm.H.vec
+        st.p.vec.data = sysm.p.vec
+        h["w_prev"].vec.data = h["w"].vec
+        d_new = e.CreateVector()
+        d_new.data = e + omega * st.d.vec                # d^{n+1} = X^{n+1} − X^n (before st.V, st.d change)
+        # V_o^{n+1} = (α₀(X^{n+1} − X^n) − α₂(X^n − X^{n−1}))/τ;  w^{n+1} = V^{n+1} − V_o^{n+1}
+        h["w"].vec.data = st.V.vec - (a0 / tau) * d_new + (a2 / tau) * st.d.vec
+        st.d.vec.data = d_new
+        t_sub = time.perf_counter()
+        for sub in self.substeps:
+            sub.solve()
+        t_sub = time.perf_counter() - t_sub
+        st.dissipation = sysm.dissipation_rate(st.V, st.H)   # D^{n+1} on Γ^{n+1} with φ^{n+1}
+        for sub in self.substeps:
+            st.dissipation += sub.rate_dissipation()
+        self.A_prev = An
+        self.tau_prev.Set(tau)
+        self.step_count += 1
+        t4 = time.perf_counter()
+        return StepTimings(substeps=t_sub, assembly=t1 - t_start, factorization=t2 - t1, solve=t3 - t2,
+                           total=t4 - t_start)
+
+    def state_arrays(self) -> dict:
+        out = super().state_arrays()
+        out.update({f"hist_{k}": np.array(gf.vec.FV().NumPy()) for k, gf in self.hist.items()})
+        out["hist_scalars"] = np.array([self.A_prev])
+        return out
+
+    def load_state(self, arrays: dict) -> None:
+        for k, gf in self.hist.items():
+            gf.vec.FV().NumPy()[:] = arrays[f"hist_{k}"]
+        (self.A_prev,) = (float(x) for x in arrays["hist_scalars"])
+        super().load_state(arrays)

@@ -1,0 +1,135 @@
+"""Embedded local-error estimate of a time step (docs/numerics.md §15.3): the Milne device.
+
+After a step of order k (1: Euler, 2: BDF2) of size τ = τ_n, the solution q^{n+1} is compared with the
+extrapolation q̂ of degree k through q^n, …, q^{n−k} (free: no extra solve). With the error constants of the two
+(C_c of the corrector, C_p of the extrapolation, both multiplying q^{(k+1)}),
+
+    LTE ≈ C_c/(C_c + C_p) (q^{n+1} − q̂),   C_c/(C_c + C_p) = τ/(2τ + τ₁)               (k = 1),
+                                                            τ/(τ + α₀(τ + τ₁ + τ₂))   (k = 2),
+
+τ₁ = τ_{n−1}, τ₂ = τ_{n−2}, α₀ = (1 + 2ω)/(1 + ω). The quantities are the position X (its normal component: the
+tangential node motion is a parametrisation, and BGN's is not smooth in time), V (ρ > 0; for ρ = 0 it is not a
+dynamic unknown) and the extra fields φ (β). The error of a step is
+
+    err = max_q ‖LTE_q‖_{L²(Γ^{n+1})} / (√A · s_q),   s_X = R₀,  s_V = RMS(V^{n+1}) + R₀/(unit time),
+                                                       s_φ = RMS(φ^{n+1}) + 10⁻³,
+
+R₀ = √(A₀/4π): a relative RMS error per step (the controller compares it with ``time.tol``).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import ngsolve as ngs
+
+from ..discretization import quadrature
+
+__all__ = ["LocalErrorEstimator", "extrapolation_weights", "milne_factor"]
+
+
+def extrapolation_weights(taus: list[float]) -> list[float]:
+    """Weights l_i of q̂(t^{n+1}) = Σ l_i q^{n−i} (Lagrange extrapolation through len(taus) + 1 points);
+    ``taus`` = [τ_n, τ_{n−1}, …]: the step to t^{n+1} first."""
+    nodes = np.cumsum([0.0, *taus[1:]])      # t^n − t^{n−i}, i = 0..k
+    t = -taus[0]                              # t^n − t^{n+1}
+    out = []
+    for i, ti in enumerate(nodes):
+        w = 1.0
+        for j, tj in enumerate(nodes):
+            if j != i:
+                w *= (t - tj) / (ti - tj)
+        out.append(w)
+    return out
+
+
+def milne_factor(order: int, taus: list[float]) -> float:
+    """C_c/(C_c + C_p) for order 1 (Euler) or 2 (BDF2), ``taus`` = [τ_n, τ_{n−1}(, τ_{n−2})]."""
+    if order == 1:
+        tau, tau1 = taus[:2]
+        return tau / (2 * tau + tau1)
+    tau, tau1, tau2 = taus[:3]
+    omega = tau / tau1
+    a0 = (1 + 2 * omega) / (1 + omega)
+    return tau / (tau + a0 * (tau + tau1 + tau2))
+
+
+class LocalErrorEstimator:
+    """Keeps q^n, …, q^{n−k+1} (and the step sizes) of X, V (ρ > 0) and the extra fields, and after each step
+    estimates its local error (the module docstring). ``begin()`` before the step, ``finish(τ)`` after it
+    returns err (None while the history is too short: the first k steps)."""
+
+    def __init__(self, stepper, order: int):
+        self.stepper, self.order = stepper, int(order)
+        st, s = stepper.state, stepper.surface
+        self.surface = s
+        self.current = {"X": s.displacement}
+        if stepper.model.rho:
+            self.current["V"] = st.V
+        self.current.update(st.fields)
+        self.levels = {name: [ngs.GridFunction(gf.space) for _ in range(self.order + 1)]
+                       for name, gf in self.current.items()}    # [q^n, q^{n−1}, …, q^{n−k}]
+        self.taus: list[float] = []                            # [τ_{n−1}, τ_{n−2}, …] of the stored levels
+        self.filled = 0
+        self.diff = {name: ngs.GridFunction(gf.space) for name, gf in self.current.items()}
+        self.last: float | None = None
+
+    def reset(self) -> None:
+        """No history (at the initial state)."""
+        self.taus, self.filled, self.last = [], 0, None
+
+    def begin(self) -> None:
+        """Store q^n as level 0 (shifting the older ones), before the step."""
+        for name, gf in self.current.items():
+            lv = self.levels[name]
+            for i in range(len(lv) - 1, 0, -1):
+                lv[i].vec.data = lv[i - 1].vec
+            lv[0].vec.data = gf.vec
+        self.filled = min(self.filled + 1, self.order + 1)
+
+    def finish(self, tau: float) -> float | None:
+        """err of the step just taken (size τ), then the step sizes shift."""
+        k = self.order
+        err = None
+        if self.filled >= k + 1:
+            taus = [tau, *self.taus[:k]]
+            wts = extrapolation_weights(taus)
+            fac = milne_factor(k, taus)
+            s = self.surface
+            area = s.area()
+            R0 = math.sqrt(self.stepper.state.A0 / (4 * math.pi))
+            nu = s.normal
+            err = 0.0
+            for name, gf in self.current.items():
+                dv = self.diff[name].vec
+                dv.data = gf.vec
+                for w, lv in zip(wts, self.levels[name]):
+                    dv.data -= w * lv.vec
+                diff = self.diff[name]
+                if name == "X":
+                    num = s.integrate(ngs.InnerProduct(diff, nu) ** 2, quadrature.DIAGNOSTIC)
+                    scale = R0
+                else:
+                    num = s.integrate(ngs.InnerProduct(diff, diff), quadrature.DIAGNOSTIC)
+                    rms = math.sqrt(max(s.integrate(ngs.InnerProduct(gf, gf), quadrature.DIAGNOSTIC), 0.0) / area)
+                    scale = rms + (R0 if name == "V" else 1e-3)
+                err = max(err, fac * math.sqrt(max(num, 0.0) / area) / scale)
+        self.taus = [tau, *self.taus][: k]
+        self.last = err
+        return err
+
+    # restart: the history is part of the stepper's state arrays
+    def arrays(self) -> dict:
+        out = {f"err_{name}_{i}": np.array(gf.vec.FV().NumPy()) for name, lv in self.levels.items()
+               for i, gf in enumerate(lv)}
+        out["err_scalars"] = np.array([float(self.filled), *self.taus, *([0.0] * (self.order - len(self.taus)))])
+        out["err_ntaus"] = np.array([len(self.taus)])
+        return out
+
+    def load(self, arrays: dict) -> None:
+        for name, lv in self.levels.items():
+            for i, gf in enumerate(lv):
+                gf.vec.FV().NumPy()[:] = arrays[f"err_{name}_{i}"]
+        sc = arrays["err_scalars"]
+        self.filled = int(sc[0])
+        self.taus = [float(x) for x in sc[1:1 + int(arrays["err_ntaus"][0])]]

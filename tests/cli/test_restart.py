@@ -26,15 +26,16 @@ name = "{model}"
 [time]
 dt = 1e-2
 t_end = {t_end}
+{time_extra}
 [output]
 vtk_every = 4
 checkpoint_every = 3
 """
 
 
-def _case(tmp_path, model="lh", t_end=0.08):
+def _case(tmp_path, model="lh", t_end=0.08, time_extra=""):
     p = tmp_path / f"{model}.toml"
-    p.write_text(CASE.format(model=model, t_end=t_end))
+    p.write_text(CASE.format(model=model, t_end=t_end, time_extra=time_extra))
     return p
 
 
@@ -43,9 +44,15 @@ def _run(*args):
                           capture_output=True, text=True, timeout=600)
 
 
-@pytest.mark.parametrize("model", ["nsh", "lh"])
-def test_interrupted_and_resumed_run_is_bitwise_identical(tmp_path, model):
-    case = _case(tmp_path, model)
+ADAPTIVE_BDF2 = 'scheme = "bdf2"\nadaptive = true\ntol = 1e-5'
+
+
+@pytest.mark.parametrize("model,time_extra", [("nsh", ""), ("lh", ""), ("lh", ADAPTIVE_BDF2)],
+                         ids=["nsh", "lh", "lh-bdf2-adaptive"])
+def test_interrupted_and_resumed_run_is_bitwise_identical(tmp_path, model, time_extra):
+    """Also for the multistep scheme with step-size control: its history (V^{n−1}, w, β^{n−1}, the estimator's
+    levels and step sizes) and the controller's state are in the checkpoint."""
+    case = _case(tmp_path, model, time_extra=time_extra)
     ref, part = tmp_path / "ref", tmp_path / "part"
     assert _run(case, "--out", ref).returncode == 0
     # stop after 5 steps (a checkpoint is written on exit), then resume to t_end
@@ -56,7 +63,12 @@ def test_interrupted_and_resumed_run_is_bitwise_identical(tmp_path, model):
     assert (part / "energy.csv").read_text() == (ref / "energy.csv").read_text()
     a, ma = load_checkpoint(ref)
     b, mb = load_checkpoint(part)
-    assert ma["step"] == mb["step"] == 8
+    assert ma["step"] == mb["step"] == (8 if not time_extra else ma["step"])
+    if time_extra:   # the step sizes did change; the rejected-step count went through the checkpoint
+        dts = np.loadtxt(ref / "energy.csv", delimiter=",", skiprows=1, usecols=2)
+        assert dts.max() > 2 * dts.min()
+        rejected = json.loads((ref / "summary.json").read_text())["rejected_steps"]
+        assert json.loads((part / "summary.json").read_text())["rejected_steps"] == rejected
     for k in a:
         assert np.array_equal(a[k], b[k]), k
     # the series has every frame of the uninterrupted run (plus the frame written where the first part stopped)

@@ -37,9 +37,9 @@ def positions(st):
     return st.surface.vertex_positions()
 
 
-def pair(model_a, model_b, beta0, maxh=0.4, tau=5e-3):
+def pair(model_a, model_b, beta0, maxh=0.4, tau=5e-3, stepper=ALEStepper):
     sa, sb = sphere(1.0, maxh, PERT), sphere(1.0, maxh, PERT)
-    a, b = ALEStepper(model_a, sa, tau), ALEStepper(model_b, sb, tau)
+    a, b = stepper(model_a, sa, tau), stepper(model_b, sb, tau)
     a.initialize(beta=beta0)
     b.initialize(beta=beta0)
     return a, b

@@ -89,7 +89,7 @@ class _BDF2FieldStep:
         if L:
             self.a += (L * ngs.InnerProduct(grad_s(b), grad_s(psi))).Compile() * dS
         if spec.reaction is not None:
-            self.a += (-spec.reaction(stepper.fields_tilde_n[spec.name], st.H, st.K) * b * psi).Compile() * dS
+            self.a += (-spec.reaction(stepper.fields_tilde[spec.name], st.H, st.K) * b * psi).Compile() * dS
         self.f = ngs.LinearForm(Ss)
         self.f += (-m / self.tau * (c["a1"] * self.phi_n + c["a2"] * self.phi_prev) * psi).Compile() * dS
 
@@ -129,13 +129,9 @@ class BDF2Stepper(ALEStepper):
         for spec in self.specs:
             self.hist[f"{spec.name}_prev"] = ngs.GridFunction(Ss, f"{spec.name}_prev")
         self.N = ngs.GridFunction(Xs, "N")   # P2 normal field of Γ̃ (local projection of ν)
-        om = self.coef["omega"]
-        # φ̃ = (1 + ω)φ^n − ωφ^{n−1}: in the fluid step (φ = φ^n then) and in the field step's reaction (a copy of
-        # φ^n, because the field step overwrites φ before assembling)
-        self.fields_tilde = {name: (1 + om) * gf - om * self.hist[f"{name}_prev"] for name, gf in st.fields.items()}
-        self._phi_n = {name: ngs.GridFunction(Ss, f"{name}_tilde_n") for name in st.fields}
-        self._phi_nm1 = {name: ngs.GridFunction(Ss, f"{name}_tilde_nm1") for name in st.fields}
-        self.fields_tilde_n = {name: (1 + om) * self._phi_n[name] - om * self._phi_nm1[name] for name in st.fields}
+        # φ̃ = (1 + ω)φ^n − ωφ^{n−1}, set at the start of each step: in the fluid step and in the field step's
+        # reaction (GridFunctions, because the stresses take ∇β̃)
+        self.fields_tilde = {name: ngs.GridFunction(Ss, f"{name}_tilde") for name in st.fields}
         self.system = _BDF2System(self)
         self.fes = self.system.fes
         self.substeps = [_BDF2FieldStep(spec, self) for spec in self.specs if not spec.frozen]
@@ -159,6 +155,8 @@ class BDF2Stepper(ALEStepper):
         a0, a1, a2 = bdf2_coefficients(omega)
         for k, v in zip(("a0", "a1", "a2", "omega"), (a0, a1, a2, omega)):
             self.coef[k].Set(v)
+        for name, gf in st.fields.items():
+            self.fields_tilde[name].vec.data = (1 + omega) * gf.vec - omega * h[f"{name}_prev"].vec
         An = s.area()
         shift = st.d.vec.CreateVector()
         shift.data = omega * st.d.vec
@@ -188,9 +186,6 @@ class BDF2Stepper(ALEStepper):
         s.move(e)                                       # X^{n+1} = Γ̃ + e
         if self.gauss is not None:
             self.gauss.update()
-        for name, gf in st.fields.items():
-            self._phi_n[name].vec.data = gf.vec
-            self._phi_nm1[name].vec.data = h[f"{name}_prev"].vec
         h["V_prev"].vec.data = st.V.vec
         st.V.vec.data = sysm.V.vec
         st.H.vec.data = sysm.H.vec
@@ -205,7 +200,7 @@ class BDF2Stepper(ALEStepper):
         for sub in self.substeps:
             sub.solve()
         t_sub = time.perf_counter() - t_sub
-        st.dissipation = sysm.dissipation_rate(st.V, st.H)   # D^{n+1} on Γ^{n+1} with φ^{n+1}
+        st.dissipation = sysm.dissipation_rate(st.V, st.H, st.fields)   # D^{n+1} on Γ^{n+1} with φ^{n+1}
         for sub in self.substeps:
             st.dissipation += sub.rate_dissipation()
         self.A_prev = An

@@ -55,9 +55,9 @@ def milne_factor(order: int, taus: list[float]) -> float:
 
 
 class LocalErrorEstimator:
-    """Keeps q^n, …, q^{n−k+1} (and the step sizes) of X, V (ρ > 0) and the extra fields, and after each step
+    """Keeps q^n, …, q^{n−k} (and the step sizes) of X, V (ρ > 0) and the extra fields, and after each step
     estimates its local error (the module docstring). ``begin()`` before the step, ``finish(τ)`` after it
-    returns err (None while the history is too short: the first k steps)."""
+    returns err: None in the first step (no history); the second BDF2 step uses the order-1 estimate."""
 
     def __init__(self, stepper, order: int):
         self.stepper, self.order = stepper, int(order)
@@ -91,7 +91,9 @@ class LocalErrorEstimator:
         """err of the step just taken (size τ), then the step sizes shift."""
         k = self.order
         err = None
-        if self.filled >= k + 1:
+        if self.filled >= k + 1 or (k > 1 and self.filled == k):
+            # one level short (the second BDF2 step): the order-(k−1) estimate, conservative
+            k = min(k, self.filled - 1) if self.filled <= k else k
             taus = [tau, *self.taus[:k]]
             wts = extrapolation_weights(taus)
             fac = milne_factor(k, taus)
@@ -114,7 +116,7 @@ class LocalErrorEstimator:
                     rms = math.sqrt(max(s.integrate(ngs.InnerProduct(gf, gf), quadrature.DIAGNOSTIC), 0.0) / area)
                     scale = rms + (R0 if name == "V" else 1e-3)
                 err = max(err, fac * math.sqrt(max(num, 0.0) / area) / scale)
-        self.taus = [tau, *self.taus][: k]
+        self.taus = [tau, *self.taus][: self.order]
         self.last = err
         return err
 

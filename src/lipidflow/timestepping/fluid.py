@@ -133,11 +133,13 @@ class FluidSystem:
         for term in rhs:
             self.f += term.Compile() * dS
 
-    def dissipation_rate(self, V=None, H=None) -> float:
+    def dissipation_rate(self, V=None, H=None, fields: dict | None = None) -> float:
         """D = Σ_dissipative (σ(V), G(V)) + (η(V), n(V)) (paper, section energy_rate) on the current surface;
-        V, H default to the solution V^{n+1}, H^{n+1} (Euler: evaluated on Γ_h^n)."""
+        V, H default to the solution V^{n+1}, H^{n+1} (Euler: evaluated on Γ_h^n); ``fields`` replaces the fields
+        the system was assembled with."""
         V = self.V if V is None else V
-        f = self.stress_fields(V, self.H if H is None else H)
+        H = self.H if H is None else H
+        f = self.stress_fields(V, H) if fields is None else model_fields(self.model, self.state, V, H, fields)
         total = ngs.CF(0.0)
         for stress in self.model.stresses():
             if not stress.dissipative:

@@ -1,0 +1,119 @@
+"""The second-order scheme and the step-size control (docs/numerics.md §15, issue 10): order in τ, the local-error
+estimate's formulas, the identities BE ≡ LH and LH(2/3) ≡ NSH under BDF2, adaptive runs."""
+import math
+
+import numpy as np
+import pytest
+
+import lipidflow
+from lipidflow.models import (BEParams, HydrodynamicSurfaceLandauHelfrich, LHParams, NSHParams,
+                              SurfaceBerisEdwards, SurfaceNavierStokesHelfrich)
+from lipidflow.models.maps import be_to_lh
+from lipidflow.timestepping.bdf2 import BDF2Stepper, bdf2_coefficients
+from lipidflow.timestepping.error import extrapolation_weights, milne_factor
+
+from tests.physics.identities import beta0, pair
+from tests.physics.test_order_models import _compare_trajectories
+
+T = 0.4
+
+
+def _l2_mode(scheme, n=None, rho=0.0, adaptive=None):
+    """U_H and the volume at t = T/4, …, T of the l = 2 mode (amplitude 0.3) on a coarse sphere."""
+    time = {"dt": T / n, "t_end": T, "scheme": scheme} if n else {"t_end": T, "scheme": scheme, **adaptive}
+    cfg = lipidflow.parse_config({"surface": {"shape": "sphere", "maxh": 0.45,
+                                              "perturbation": [{"l": 2, "m": 0, "amplitude": 0.3}]},
+                                  "model": {"name": "nsh", "rho": rho}, "time": time})
+    sim = lipidflow.build_simulation(cfg)
+    rec = []
+    sim.add_callback(lambda s: rec.append([s.diagnostics["U_H"], s.diagnostics["volume"]]),
+                     lipidflow.TimeInterval(T / 4))
+    sim.run()
+    return np.array(rec), sim
+
+
+def test_bdf2_coefficients_are_consistent():
+    """Σα = 0 and Σα·(t_i − t_{n+1}) = τ (exact for linear u) for any ω; ω = 0 is backward Euler."""
+    for om in (0.0, 0.5, 1.0, 2.0):
+        a0, a1, a2 = bdf2_coefficients(om)
+        tau = 1.0
+        assert a0 + a1 + a2 == pytest.approx(0.0, abs=1e-14)
+        ts = [0.0, -tau, -tau - (tau / om if om else 0.0)]
+        assert a0 * ts[0] + a1 * ts[1] + (a2 * ts[2] if om else 0.0) == pytest.approx(tau)
+        if om:   # exact for quadratics: Σα t_i² = 2 t_{n+1} τ = 0
+            assert a0 * ts[0] ** 2 + a1 * ts[1] ** 2 + a2 * ts[2] ** 2 == pytest.approx(0.0, abs=1e-12)
+    assert bdf2_coefficients(0.0) == (1.0, -1.0, 0.0)
+
+
+def test_extrapolation_and_milne_factor():
+    """The predictor reproduces polynomials of its degree; the Milne factors are 1/3 (Euler) and 2/11 (BDF2)
+    at constant τ, and the BDF2 estimate LTE ≈ f·(q − q̂) matches the true local error of u' = λu."""
+    taus = [0.3, 0.2, 0.5]
+    t_next, ts = 0.0, [-0.3, -0.5, -1.0]
+    for deg in (1, 2):
+        w = extrapolation_weights(taus[:deg + 1])
+        for p in range(deg + 1):
+            assert sum(wi * t**p for wi, t in zip(w, ts)) == pytest.approx(t_next**p, abs=1e-12)
+    assert milne_factor(1, [0.1, 0.1]) == pytest.approx(1 / 3)
+    assert milne_factor(2, [0.1, 0.1, 0.1]) == pytest.approx(2 / 11)
+    lam, tau = -0.7, 0.05
+    for om in (1.0, 1.6):
+        t1 = tau / om
+        ts = np.array([0.0, -t1, -2 * t1])         # t^n, t^{n−1}, t^{n−2} (the last two steps of size τ/ω)
+        u = np.exp(lam * ts)
+        a0, a1, a2 = bdf2_coefficients(om)
+        u_new = -(a1 * u[0] + a2 * u[1]) / (a0 - tau * lam)      # one BDF2 step from exact history
+        true = u_new - math.exp(lam * tau)
+        w = extrapolation_weights([tau, t1, t1])
+        est = milne_factor(2, [tau, t1, t1]) * (u_new - sum(wi * ui for wi, ui in zip(w, u)))
+        assert est == pytest.approx(true, rel=0.15)
+
+
+def _eoc(errors):
+    n = np.arange(len(errors))
+    return -np.polyfit(n, np.log2(errors), 1)[0]
+
+
+def test_bdf2_is_second_order_on_the_l2_mode():
+    """Stokes (ρ = 0) l = 2 mode: U_H(T) and Vol(T) converge at a fitted rate ≥ 1.8 in τ (τ = T/16, T/32,
+    T/64 against T/256); the same τ with Euler has ≥ 10× the error (first order)."""
+    ref, _ = _l2_mode("bdf2", 256)
+    err = np.array([np.abs(_l2_mode("bdf2", n)[0] - ref)[-1] for n in (16, 32, 64)])
+    rate_U, rate_V = _eoc(err[:, 0]), _eoc(err[:, 1])
+    assert rate_U >= 1.8 and rate_V >= 1.8, (err, rate_U, rate_V)
+    err_euler = np.abs(_l2_mode("euler", 64)[0] - ref)[-1]
+    assert np.all(err_euler > 10 * err[-1]), (err_euler, err[-1])
+
+
+def test_adaptive_bdf2_rejects_too_large_a_step_and_meets_the_tolerance():
+    """A first step dt = 0.02 is too large for tol = 1e-5: the second step (the first with an estimate) is rejected
+    and recomputed with a smaller τ; τ then grows, t_end is hit exactly, and the 100× smaller tol gives a smaller
+    error in U_H(T) (against fixed τ = T/256) with more steps."""
+    ref, _ = _l2_mode("bdf2", 256)
+    res = {}
+    for tol, dt in ((1e-3, 1e-3), (1e-5, 0.02)):
+        rec, sim = _l2_mode("bdf2", adaptive={"adaptive": True, "tol": tol, "dt": dt, "dt_max": 0.2})
+        res[tol] = (abs(rec[-1, 0] - ref[-1, 0]), sim)
+    err_loose, sim = res[1e-3]
+    err_tight, sim_tight = res[1e-5]
+    for s in (sim, sim_tight):
+        assert s.clock.t == pytest.approx(T, abs=1e-12)
+    assert sim_tight.summary_items()["rejected_steps"] >= 1
+    assert err_tight < err_loose / 3, (err_tight, err_loose)
+    assert sim_tight.clock.step > sim.clock.step
+
+
+@pytest.mark.parametrize("immobility,xi", [("jaumann", 0.0), ("material", 0.4)])
+def test_be_equals_lh_under_consistency_with_bdf2(immobility, xi):
+    be = BEParams(L=0.1, a=0.0, b=-27.0, c=13.5, immobility=immobility, xi=xi)
+    a, b = pair(SurfaceBerisEdwards(be), HydrodynamicSurfaceLandauHelfrich(be_to_lh(be)), beta0(),
+                stepper=BDF2Stepper)
+    _compare_trajectories(a, b, steps=10)
+
+
+def test_lh_with_frozen_beta_equals_nsh_with_bdf2():
+    lh = LHParams(L=0.1, kappa=0.2, kappa_bar=0.2, H0=-1.77, H0_hat=0.3, varpi=1.0, immobility="material", xi=0.6)
+    nsh = NSHParams(kappa=0.2, H0=-1.77, immobility="material", xi=0.6)
+    a, b = pair(HydrodynamicSurfaceLandauHelfrich(lh, freeze_beta=True), SurfaceNavierStokesHelfrich(nsh), 2 / 3,
+                stepper=BDF2Stepper)
+    _compare_trajectories(a, b, steps=10, keys=("E_kin", "U_H", "area", "volume", "dissipation"))

@@ -1,0 +1,226 @@
+"""Order in τ of the time schemes and accuracy per cost of the adaptive one (issue 10; docs/numerics.md §15).
+
+    python validation/time_accuracy.py mode      # (a) l = 2 mode of the unit sphere, ρ = 0 and ρ = 1
+    python validation/time_accuracy.py paper     # (b) U_H(t) of the paper experiment, NSH and LH, maxh 0.3
+    python validation/time_accuracy.py adaptive  # (c) adaptive BDF2 vs fixed-τ Euler on the paper experiment
+    python validation/time_accuracy.py all
+
+Each part prints a Markdown table and writes it (atomically) to ``validation/time_accuracy_<part>.md``. Fixed-τ
+errors are against a reference of the same scheme family computed with a much smaller τ on the same mesh (the time
+error); part (a) also compares the fitted decay rate and frequency with the analytic ones of docs/numerics.md §12
+(that difference includes the space error of the coarse mesh). The EOC is the slope of a least-squares fit of
+log₂(error) against the refinement level.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import ngsolve as ngs
+from scipy.optimize import curve_fit
+
+import lipidflow
+from lipidflow.geometry.harmonics import real_harmonic_cf
+from lipidflow.io.files import atomic_write_text
+
+HERE = Path(__file__).resolve().parent
+
+
+def eoc(errors) -> float:
+    e = np.asarray(errors, float)
+    return float(-np.polyfit(np.arange(len(e)), np.log2(e), 1)[0])
+
+
+def fmt(x: float) -> str:
+    return f"{x:.3g}"
+
+
+# ---------------------------------------------------------------------------------------------- (a) l = 2 mode
+KAPPA, UPS = 0.2, 1.0
+
+
+def analytic_mode(l: int, R: float, rho: float) -> tuple[float, float]:
+    """(σ, ω) of δ ∝ e^{(σ ± iω)t} for m δ'' + c δ' + k δ = 0 (docs/numerics.md §12)."""
+    m = rho * (1 + 4 / (l * (l + 1)))
+    c = 4 * UPS * (l - 1) * (l + 2) / (l * (l + 1) * R**2)
+    k = KAPPA * (l - 1) * l * (l + 1) * (l + 2) / R**4
+    if m == 0:
+        return -k / c, 0.0
+    disc = c * c - 4 * m * k
+    if disc >= 0:
+        return (-c + math.sqrt(disc)) / (2 * m), 0.0
+    return -c / (2 * m), math.sqrt(-disc) / (2 * m)
+
+
+def mode_run(scheme: str, rho: float, tau: float, T: float, sample: float, maxh: float = 0.45, amp: float = 0.05):
+    cfg = lipidflow.parse_config({
+        "surface": {"shape": "sphere", "maxh": maxh, "perturbation": [{"l": 2, "m": 0, "amplitude": amp}]},
+        "model": {"name": "nsh", "rho": rho, "kappa": KAPPA, "upsilon": UPS},
+        "time": {"dt": tau, "t_end": T, "scheme": scheme}})
+    sim = lipidflow.build_simulation(cfg)
+    s = sim.surface
+    X = s.position
+    r = ngs.Norm(X)
+    Y = real_harmonic_cf(2, 0, X / r)
+    rec = []
+
+    def amplitude(sim_):
+        R = math.sqrt(sim_.state.A0 / (4 * math.pi))
+        rec.append((sim_.clock.t, s.integrate((r - R) * Y) / s.integrate(Y * Y)))
+
+    amplitude(sim)
+    sim.add_callback(amplitude, lipidflow.TimeInterval(sample))
+    t0 = time.perf_counter()
+    sim.run()
+    return np.array(rec), time.perf_counter() - t0, math.sqrt(sim.state.A0 / (4 * math.pi))
+
+
+def fit_mode(rec: np.ndarray, rho: float, t_min: float) -> tuple[float, float]:
+    t, a = rec[:, 0], rec[:, 1]
+    sel = t >= t_min
+    t, a = t[sel], a[sel]
+    if rho == 0:
+        p, _ = curve_fit(lambda t, A, s, c: A * np.exp(s * t) + c, t, a, p0=(a[0], -1.8, 0.0), maxfev=20000)
+        return float(p[1]), 0.0
+    p, _ = curve_fit(lambda t, A, s, w, ph, c: A * np.exp(s * t) * np.cos(w * t + ph) + c, t, a,
+                     p0=(a[0], -0.6, 1.2, 0.0, 0.0), maxfev=20000)
+    return float(p[1]), abs(float(p[2]))
+
+
+def part_mode(quick: bool, models=None) -> str:
+    lines = ["## (a) l = 2 mode of the unit sphere (NSH, κ = 0.2, υ = 1, amplitude 0.05, maxh 0.45)", ""]
+    for rho, T, t_min in ((0.0, 2.0, 0.3), (1.0, 6.0, 0.5)):
+        taus = [0.04, 0.02, 0.01] if not quick else [0.04, 0.02]
+        tau_ref = taus[-1] / 4
+        sample = 0.04
+        ref, wall_ref, R = mode_run("bdf2", rho, tau_ref, T, sample)
+        sig_ex, om_ex = analytic_mode(2, R, rho)
+        sig_ref, om_ref = fit_mode(ref, rho, t_min)
+        lines += [f"### ρ = {rho:g}: t ∈ [0, {T:g}], reference BDF2 τ = {tau_ref:g} ({wall_ref:.0f} s)", "",
+                  f"analytic (R = {R:.4f}): σ = {sig_ex:.4f}" + (f", ω = {om_ex:.4f}" if rho else "") +
+                  f"; fitted from the reference: σ = {sig_ref:.4f}" + (f", ω = {om_ref:.4f}" if rho else "") +
+                  f" (space error of maxh 0.45 and the fit window t ≥ {t_min:g})", "",
+                  "| scheme | τ | steps | wall s | max_t |a − a_ref| | EOC | |σ − σ_ref| | EOC |" +
+                  (" |ω − ω_ref| | EOC |" if rho else ""),
+                  "|---|---|---|---|---|---|---|---|" + ("---|---|" if rho else "")]
+        for scheme in ("euler", "bdf2"):
+            rows = []
+            for tau in taus:
+                rec, wall, _ = mode_run(scheme, rho, tau, T, sample)
+                n = min(len(rec), len(ref))
+                err_a = float(np.abs(rec[:n, 1] - ref[:n, 1]).max())
+                sig, om = fit_mode(rec, rho, t_min)
+                rows.append((tau, int(round(T / tau)), wall, err_a, abs(sig - sig_ref), abs(om - om_ref)))
+            ea, es, eo = (eoc([r[k] for r in rows]) for k in (3, 4, 5))
+            for i, (tau, n, wall, a, ds, dw) in enumerate(rows):
+                last = i == len(rows) - 1
+                cells = [scheme, f"{tau:g}", str(n), f"{wall:.0f}", fmt(a), f"**{ea:.2f}**" if last else "",
+                         fmt(ds), f"**{es:.2f}**" if last else ""]
+                if rho:
+                    cells += [fmt(dw), f"**{eo:.2f}**" if last else ""]
+                lines.append("| " + " | ".join(cells) + " |")
+            print("\n".join(lines[-len(rows):]), flush=True)
+        lines.append("")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------- (b) paper U_H(t)
+PAPER_TIMES = (0.1, 0.2, 0.3, 0.5)
+
+
+def paper_config(model: str, scheme: str, maxh: float, **time_keys) -> dict:
+    models = {"nsh": {"name": "nsh", "kappa": 0.2, "H0": 0.0},
+              "nsh_asym": {"name": "nsh", "kappa": 0.2, "H0": -1.77},
+              "lh": {"name": "lh", "kappa": 0.2, "kappa_bar": 0.2, "H0": -1.77, "L": 0.1, "varpi": 1.0},
+              "be": {"name": "be", "L": 0.1, "a": 0.0, "b": -27.0, "c": 13.5}}
+    return {"surface": {"shape": "sphere", "maxh": maxh, "perturbation": [{"l": 5, "m": 3, "amplitude": 0.5}]},
+            "model": models[model], "time": {"scheme": scheme, **time_keys}}
+
+
+def paper_run(model: str, scheme: str, maxh: float, times=PAPER_TIMES, **time_keys):
+    cfg = lipidflow.parse_config(paper_config(model, scheme, maxh, t_end=max(times), **time_keys))
+    sim = lipidflow.build_simulation(cfg)
+    hist = [(0.0, sim.diagnostics["U_H"])]
+    sim.add_callback(lambda s: hist.append((s.clock.t, s.diagnostics["U_H"])))
+    t0 = time.perf_counter()
+    sim.run()
+    wall = time.perf_counter() - t0
+    h = np.array(hist)
+    items = sim.summary_items()
+    return np.interp(times, h[:, 0], h[:, 1]), h, wall, sim.clock.step, items.get("rejected_steps", 0)
+
+
+def part_paper(quick: bool, models=("nsh", "lh")) -> str:
+    maxh = 0.3
+    taus = [0.02, 0.01, 0.005] if quick else [0.02, 0.01, 0.005, 0.0025]
+    tau_ref = 0.000625
+    lines = [f"## (b) paper experiment, maxh {maxh}: U_H at t = {', '.join(map(str, PAPER_TIMES))}", "",
+             f"Reference: BDF2 with τ = {tau_ref:g}. Error = max over the four times of |U_H − U_H,ref|/U_H,ref.", "",
+             "| model | scheme | τ | steps | wall s | error | EOC |", "|---|---|---|---|---|---|---|"]
+    for model in models:
+        ref = paper_run(model, "bdf2", maxh, dt=tau_ref)[0]
+        for scheme in ("euler", "bdf2"):
+            errs = []
+            for tau in taus:
+                U, _, wall, steps, _ = paper_run(model, scheme, maxh, dt=tau)
+                errs.append(float(np.max(np.abs(U - ref) / ref)))
+                lines.append(f"| {model} | {scheme} | {tau:g} | {steps} | {wall:.0f} | {fmt(errs[-1])} | |")
+                print(lines[-1], flush=True)
+            lines[-1] = lines[-1][:-3] + f"| **{eoc(errs):.2f}** |"
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------- (c) adaptive
+def part_adaptive(quick: bool, models=None) -> str:
+    maxh, T = (0.3, 1.0)
+    times = tuple(np.round(np.arange(0.1, T + 1e-9, 0.1), 10))
+    lines = [f"## (c) adaptive BDF2 against fixed-τ Euler, paper experiment, maxh {maxh}, t ≤ {T:g}", "",
+             "Reference: Richardson extrapolation of fixed-τ BDF2 runs with τ = 2.5e-3 and 1.25e-3 "
+             "(U_ref = (4U_{τ/2} − U_τ)/3). Error = max over t = 0.1 … 1 of |U_H − U_ref|/U_ref.", "",
+             "| model | scheme | tol / τ | steps (accepted + rejected) | wall s | error |", "|---|---|---|---|---|---|"]
+    models = models or (("nsh", "lh") if quick else ("nsh", "nsh_asym", "be", "lh"))
+    for model in models:
+        u1 = paper_run(model, "bdf2", maxh, times, dt=2.5e-3)[0]
+        u2 = paper_run(model, "bdf2", maxh, times, dt=1.25e-3)[0]
+        ref = (4 * u2 - u1) / 3
+        for tol in (1e-3, 3e-4, 1e-4):
+            U, _, wall, steps, rej = paper_run(model, "bdf2", maxh, times, dt=1e-3, adaptive=True, tol=tol,
+                                               dt_max=0.05)
+            err = float(np.max(np.abs(U - ref) / ref))
+            lines.append(f"| {model} | bdf2 adaptive | {tol:g} | {steps} + {rej} | {wall:.0f} | {fmt(err)} |")
+            print(lines[-1], flush=True)
+        for tau in (1e-2, 5e-3, 2.5e-3, 1.25e-3):
+            U, _, wall, steps, _ = paper_run(model, "euler", maxh, times, dt=tau)
+            err = float(np.max(np.abs(U - ref) / ref))
+            lines.append(f"| {model} | euler | {tau:g} | {steps} | {wall:.0f} | {fmt(err)} |")
+            print(lines[-1], flush=True)
+    return "\n".join(lines)
+
+
+PARTS = {"mode": part_mode, "paper": part_paper, "adaptive": part_adaptive}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("part", choices=[*PARTS, "all"])
+    ap.add_argument("--quick", action="store_true", help="fewer τ values / models (a smoke run)")
+    ap.add_argument("--models", help="comma-separated subset (paper, adaptive): nsh, nsh_asym, be, lh")
+    args = ap.parse_args(argv)
+    for name in (PARTS if args.part == "all" else [args.part]):
+        t0 = time.perf_counter()
+        models = tuple(args.models.split(",")) if args.models else None
+        text = PARTS[name](args.quick, *([models] if models else [])) + \
+            f"\n\n(wall time of this part: {time.perf_counter() - t0:.0f} s)\n"
+        suffix = f"_{'_'.join(models)}" if models else ""
+        if not args.quick:
+            atomic_write_text(HERE / f"time_accuracy_{name}{suffix}.md", text)
+        print(text, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -8,14 +8,12 @@ from . import quadrature
 from .spaces import vector_p2
 from .surface_ops import G, div_C
 
-__all__ = ["redistribute_mesh", "weak_mean_curvature"]
+__all__ = ["bgn_pass", "redistribute_mesh", "weak_mean_curvature"]
 
 
-def redistribute_mesh(surface: Surface, Xs, Ss, inverse: str = "pardiso", move: bool = True):
-    """One BGN pass with V = 0: (H ν, Y) + (G(d), G(Y)) = −(Div_C Y, 1), (d·ν, ψ) = 0; then X += d.
-
-    Returns H: the curvature the time steps' (F3) assigns to the current surface. docs/numerics.md §5.
-    """
+def bgn_pass(surface: Surface, Xs, Ss, inverse: str = "pardiso"):
+    """One BGN pass with V = 0 on the current surface, without moving it: (H, d) of
+    (H ν, Y) + (G(d), G(Y)) = −(Div_C Y, 1), (d·ν, ψ) = 0 (docs/numerics.md §5)."""
     fes = ngs.FESpace([Ss, Xs])
     (H, d), (psi, Y) = fes.TnT()
     nu, dS = surface.normal, surface.ds(quadrature.SYSTEM)
@@ -29,10 +27,21 @@ def redistribute_mesh(surface: Surface, Xs, Ss, inverse: str = "pardiso", move: 
         a.Assemble()
         f.Assemble()
         sol.vec.data = a.mat.Inverse(fes.FreeDofs(), inverse=inverse) * f.vec
-    if move:
-        surface.move(sol.components[1].vec)
     H = ngs.GridFunction(Ss, "H")
     H.vec.data = sol.components[0].vec
+    d = ngs.GridFunction(Xs, "d")
+    d.vec.data = sol.components[1].vec
+    return H, d
+
+
+def redistribute_mesh(surface: Surface, Xs, Ss, inverse: str = "pardiso", move: bool = True):
+    """One BGN pass with V = 0 (:func:`bgn_pass`); then X += d (if ``move``).
+
+    Returns H: the curvature the time steps' (F3) assigns to the current surface. docs/numerics.md §5.
+    """
+    H, d = bgn_pass(surface, Xs, Ss, inverse)
+    if move:
+        surface.move(d.vec)
     return H
 
 

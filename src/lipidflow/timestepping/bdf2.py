@@ -22,6 +22,7 @@ import numpy as np
 import ngsolve as ngs
 
 from ..discretization import quadrature
+from ..discretization.redistribution import bgn_pass
 from ..discretization.spaces import BND
 from ..discretization.surface_ops import G, div_C, grad_s
 from .ale import ALEStepper, SolveError, StepTimings
@@ -42,12 +43,12 @@ class _BDF2System(FluidSystem):
 
     def __init__(self, stepper: "BDF2Stepper"):
         self.c, self.hist, self.N = stepper.coef, stepper.hist, stepper.N
-        self.fields_tilde = stepper.fields_tilde
+        self.fields_tilde = stepper.state.fields if stepper.fields_first else stepper.fields_tilde
         super().__init__(stepper.model, stepper.state, (stepper.Xs, stepper.Qs, stepper.Ss), stepper.tau,
                          stepper.tau_prev, stepper.area_rate)
 
     def stress_fields(self, V, H):
-        return model_fields(self.model, self.state, V, H, self.fields_tilde)
+        return model_fields(self.model, self.state, V, H, self.fields_tilde)   # φ^{n+1} (β first) or φ̃
 
     def inertia_terms(self, V, W):
         """ρ/τ(α₀V + α₁V^n + α₂V^{n−1}, W) + ρ(G(V)w̃, W), w̃ = (1 + ω)w^n − ωw^{n−1}."""
@@ -56,23 +57,36 @@ class _BDF2System(FluidSystem):
         return ([rho * c["a0"] / tau * ngs.InnerProduct(V, W), rho * ngs.InnerProduct(G(V) * w_tilde, W)],
                 [-rho / tau * ngs.InnerProduct(c["a1"] * st.V + c["a2"] * h["V_prev"], W)])
 
-    def mesh_terms(self, V, H, e, psi, Y, nu):
+    def mesh_extra_spaces(self, spaces):
+        """φ ∈ P2 (the potential of the tangential mesh velocity) and the multiplier of ∫φ = 0."""
+        mesh = self.state.surface.mesh
+        return [spaces[2], ngs.NumberSpace(mesh, definedon=mesh.Boundaries(BND))]
+
+    def mesh_terms(self, V, H, e, psi, Y, nu, extra_trials=(), extra_tests=()):
         """(B3) (Hν, ψN) + (G(e), G(ψN)) = −(Div_C(ψN), 1)  (H ν = Δ X^{n+1}, tested with normal fields ψN);
-        (B4) ((α₀e + (α₀ω − α₂)d^n)/τ − (V·ν)ν, Y) = 0  (V_o^{n+1} = the L² projection of the normal velocity)."""
+        (B4) ((α₀e + (α₀ω − α₂)d^n)/τ − (V·ν)ν − ∇φ, Y) = 0  (V_o^{n+1} = Π[(V·ν)ν + ∇φ]);
+        (B6) (∇φ, ∇χ) − ((V·ν) Div_C ν, χ) + λ(1, χ) + μ(φ, 1) = 0: Div_C V_o = 0, the mesh keeps the local
+        area like the inextensible fluid, without following its shear and vortices."""
         c, N, tau, st = self.c, self.N, self.tau, self.state
+        phi, lam = extra_trials
+        chi, mu = extra_tests
         G_psiN = ngs.OuterProduct(N, grad_s(psi)) + psi * G(N)
         div_psiN = ngs.InnerProduct(grad_s(psi), N) + psi * div_C(N)
+        Vn = ngs.InnerProduct(V, nu)
+        div_nu = -ngs.Trace(st.surface.shape_operator)
         lhs = [H * ngs.InnerProduct(nu, N) * psi + ngs.InnerProduct(G(e), G_psiN),
-               ngs.InnerProduct(c["a0"] / tau * e - ngs.InnerProduct(V, nu) * nu, Y)]
+               ngs.InnerProduct(c["a0"] / tau * e - Vn * nu - grad_s(phi), Y),
+               ngs.InnerProduct(grad_s(phi), grad_s(chi)) - Vn * div_nu * chi + lam * chi + mu * phi]
         rhs = -div_psiN - (c["a0"] * c["omega"] - c["a2"]) / tau * ngs.InnerProduct(st.d, Y)
         return lhs, rhs
 
 
 class _BDF2FieldStep:
-    r"""The BDF2 sub-step of one extra field φ on Γ^{n+1} (after the fluid step; docs/numerics.md §15 (B5)):
-    m/τ(α₀φ + α₁φ^n + α₂φ^{n−1}, ψ) + m(∇φ·w^{n+1}, ψ) + L(∇φ, ∇ψ) − (g(φ̃; H^{n+1}, K_h^{n+1}) φ, ψ) = 0."""
+    r"""The BDF2 sub-step of one extra field φ (docs/numerics.md §15 (B0)/(B5)), on Γ̃ before the fluid step with
+    (w, H, K) = (w̃, H̃, K_h(Γ̃)), or on Γ^{n+1} after it with (w^{n+1}, H^{n+1}, K_h^{n+1}):
+    m/τ(α₀φ + α₁φ^n + α₂φ^{n−1}, ψ) + m(∇φ·w, ψ) + L(∇φ, ∇ψ) − (g(φ̃; H, K) φ, ψ) = 0."""
 
-    def __init__(self, spec, stepper: "BDF2Stepper"):
+    def __init__(self, spec, stepper: "BDF2Stepper", w, H):
         st, Ss, c = stepper.state, stepper.Ss, stepper.coef
         self.spec, self.state, self.space, self.inverse = spec, st, Ss, stepper.inverse
         self.tau, self.c = stepper.tau, c
@@ -80,7 +94,7 @@ class _BDF2FieldStep:
         self.phi_n = ngs.GridFunction(Ss, f"{spec.name}_n")
         self.phi_prev = stepper.hist[f"{spec.name}_prev"]
         self.phi_prev_old = ngs.GridFunction(Ss, f"{spec.name}_prev_old")
-        self.w = stepper.hist["w"]
+        self.w = w
         m, L = spec.mobility, spec.diffusion
         b, psi = Ss.TnT()
         dS = st.surface.ds(quadrature.SYSTEM)
@@ -89,7 +103,7 @@ class _BDF2FieldStep:
         if L:
             self.a += (L * ngs.InnerProduct(grad_s(b), grad_s(psi))).Compile() * dS
         if spec.reaction is not None:
-            self.a += (-spec.reaction(stepper.fields_tilde[spec.name], st.H, st.K) * b * psi).Compile() * dS
+            self.a += (-spec.reaction(stepper.fields_tilde[spec.name], H, st.K) * b * psi).Compile() * dS
         self.f = ngs.LinearForm(Ss)
         self.f += (-m / self.tau * (c["a1"] * self.phi_n + c["a2"] * self.phi_prev) * psi).Compile() * dS
 
@@ -120,22 +134,28 @@ class BDF2Stepper(ALEStepper):
     order = 2   # of the scheme; the local-error estimate uses it
 
     def __init__(self, model, surface, dt: float, area_correction: bool = True, inverse: str = "pardiso",
-                 beta_iterations: int = 1):
+                 beta_iterations: int = 1, fields_first: bool = True):
         super().__init__(model, surface, dt, area_correction, inverse, beta_iterations)
+        self.fields_first = fields_first
         self.coef = {k: ngs.Parameter(v) for k, v in zip(("a0", "a1", "a2", "omega"), (1.0, -1.0, 0.0, 0.0))}
         Xs, Ss, st = self.Xs, self.Ss, self.state
         self.hist = {"V_prev": ngs.GridFunction(Xs, "V_prev"), "w": ngs.GridFunction(Xs, "w"),
-                     "w_prev": ngs.GridFunction(Xs, "w_prev")}
+                     "w_prev": ngs.GridFunction(Xs, "w_prev"), "H_prev": ngs.GridFunction(Ss, "H_prev")}
         for spec in self.specs:
             self.hist[f"{spec.name}_prev"] = ngs.GridFunction(Ss, f"{spec.name}_prev")
         self.N = ngs.GridFunction(Xs, "N")   # P2 normal field of Γ̃ (local projection of ν)
         # φ̃ = (1 + ω)φ^n − ωφ^{n−1}, set at the start of each step: in the fluid step and in the field step's
         # reaction (GridFunctions, because the stresses take ∇β̃)
         self.fields_tilde = {name: ngs.GridFunction(Ss, f"{name}_tilde") for name in st.fields}
+        self.H_tilde = ngs.GridFunction(Ss, "H_tilde")
         self.system = _BDF2System(self)
         self.fes = self.system.fes
-        self.substeps = [_BDF2FieldStep(spec, self) for spec in self.specs if not spec.frozen]
+        om = self.coef["omega"]
+        w, H = (((1 + om) * self.hist["w"] - om * self.hist["w_prev"], self.H_tilde) if fields_first
+                else (self.hist["w"], st.H))
+        self.substeps = [_BDF2FieldStep(spec, self, w, H) for spec in self.specs if not spec.frozen]
         self.A_prev = 0.0
+        self.restart_history = False   # after a reparametrisation: the next step is BDF1
 
     def initialize(self, *args, **kwargs) -> None:
         super().initialize(*args, **kwargs)
@@ -143,6 +163,7 @@ class BDF2Stepper(ALEStepper):
         self.hist["V_prev"].vec.data = st.V.vec
         self.hist["w"].vec.data = st.V.vec      # V_o^0 = 0
         self.hist["w_prev"].vec.data = st.V.vec
+        self.hist["H_prev"].vec.data = st.H.vec
         for name, gf in st.fields.items():
             self.hist[f"{name}_prev"].vec.data = gf.vec
         self.A_prev = self.surface.area()
@@ -151,7 +172,7 @@ class BDF2Stepper(ALEStepper):
         t_start = time.perf_counter()
         s, st, sysm, h = self.surface, self.state, self.system, self.hist
         tau = self.dt
-        omega = tau / self.tau_prev.Get() if self.step_count else 0.0
+        omega = tau / self.tau_prev.Get() if (self.step_count and not self.restart_history) else 0.0
         a0, a1, a2 = bdf2_coefficients(omega)
         for k, v in zip(("a0", "a1", "a2", "omega"), (a0, a1, a2, omega)):
             self.coef[k].Set(v)
@@ -164,6 +185,16 @@ class BDF2Stepper(ALEStepper):
         self.N.Set(s.normal, definedon=s.mesh.Boundaries(BND))
         if self.area_correction:   # BDF2 of the area with A^{n+1} = A₀ (docs/numerics.md §15)
             self.area_rate.Set((a0 * st.A0 + a1 * An + a2 * self.A_prev) / (tau * s.area()))
+        t_sub = time.perf_counter()
+        diss_fields = 0.0
+        if self.fields_first and self.substeps:    # (B0): φ^{n+1} on Γ̃ with w̃, H̃, K_h(Γ̃)
+            self.H_tilde.vec.data = (1 + omega) * st.H.vec - omega * h["H_prev"].vec
+            if self.gauss is not None:
+                self.gauss.update()
+            for sub in self.substeps:
+                sub.solve()
+                diss_fields += sub.rate_dissipation()
+        t_sub = time.perf_counter() - t_sub
         try:
             with ngs.TaskManager():
                 sysm.a.Assemble()
@@ -187,6 +218,7 @@ class BDF2Stepper(ALEStepper):
         if self.gauss is not None:
             self.gauss.update()
         h["V_prev"].vec.data = st.V.vec
+        h["H_prev"].vec.data = st.H.vec
         st.V.vec.data = sysm.V.vec
         st.H.vec.data = sysm.H.vec
         st.p.vec.data = sysm.p.vec
@@ -196,28 +228,55 @@ class BDF2Stepper(ALEStepper):
         # V_o^{n+1} = (α₀(X^{n+1} − X^n) − α₂(X^n − X^{n−1}))/τ;  w^{n+1} = V^{n+1} − V_o^{n+1}
         h["w"].vec.data = st.V.vec - (a0 / tau) * d_new + (a2 / tau) * st.d.vec
         st.d.vec.data = d_new
-        t_sub = time.perf_counter()
-        for sub in self.substeps:
-            sub.solve()
-        t_sub = time.perf_counter() - t_sub
-        st.dissipation = sysm.dissipation_rate(st.V, st.H, st.fields)   # D^{n+1} on Γ^{n+1} with φ^{n+1}
-        for sub in self.substeps:
-            st.dissipation += sub.rate_dissipation()
+        if not self.fields_first:                  # (B5): φ^{n+1} on Γ^{n+1} with w^{n+1}, H^{n+1}, K_h^{n+1}
+            t0 = time.perf_counter()
+            for sub in self.substeps:
+                sub.solve()
+                diss_fields += sub.rate_dissipation()
+            t_sub += time.perf_counter() - t0
+        st.dissipation = sysm.dissipation_rate(st.V, st.H, st.fields) + diss_fields  # fluid part on Γ^{n+1}
         self.A_prev = An
+        self.restart_history = False
         self.tau_prev.Set(tau)
         self.step_count += 1
         t4 = time.perf_counter()
-        return StepTimings(substeps=t_sub, assembly=t1 - t_start, factorization=t2 - t1, solve=t3 - t2,
+        return StepTimings(substeps=t_sub, assembly=t1 - t_start - t_sub, factorization=t2 - t1, solve=t3 - t2,
                            total=t4 - t_start)
+
+    def reparametrize(self, passes: int = 1) -> None:
+        """Move the nodes of Γ^n tangentially by ``passes`` BGN passes with V = 0 (the shape is kept up to the P2
+        interpolation) and carry every field and history to the new nodes, q ← q + ∇q·r (docs/numerics.md
+        §15.4). The nodal time histories no longer belong to the nodes: the next step is BDF1."""
+        s, st, h = self.surface, self.state, self.hist
+        carry = {"V": st.V, "H": st.H, **st.fields, **h}
+        bnd = s.mesh.Boundaries(BND)
+        for _ in range(passes):
+            _, r = bgn_pass(s, self.Xs, self.Ss, self.inverse)
+            new = {}
+            for name, q in carry.items():   # q(x + r) on the old nodes, before they move
+                tmp = ngs.GridFunction(q.space)
+                shift = G(q) * r if q.dim > 1 else ngs.InnerProduct(grad_s(q), r)
+                tmp.Set(q + shift, definedon=bnd)
+                new[name] = tmp
+            s.move(r.vec)
+            for name, q in carry.items():
+                q.vec.data = new[name].vec
+        st.d.vec[:] = 0.0
+        if self.gauss is not None:
+            self.gauss.update()
+        if self.estimator is not None:
+            self.estimator.reset()
+        self.restart_history = True
 
     def state_arrays(self) -> dict:
         out = super().state_arrays()
         out.update({f"hist_{k}": np.array(gf.vec.FV().NumPy()) for k, gf in self.hist.items()})
-        out["hist_scalars"] = np.array([self.A_prev])
+        out["hist_scalars"] = np.array([self.A_prev, float(self.restart_history)])
         return out
 
     def load_state(self, arrays: dict) -> None:
         for k, gf in self.hist.items():
             gf.vec.FV().NumPy()[:] = arrays[f"hist_{k}"]
-        (self.A_prev,) = (float(x) for x in arrays["hist_scalars"])
+        A_prev, restart = (float(x) for x in arrays["hist_scalars"])
+        self.A_prev, self.restart_history = A_prev, bool(restart)
         super().load_state(arrays)

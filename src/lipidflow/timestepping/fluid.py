@@ -45,7 +45,8 @@ class FluidSystem:
         self.n_rot = 3 if (rho == 0 and model.rigid_rotations_free()) else 0
         bnd = mesh.Boundaries(BND)
         extra = [ngs.NumberSpace(mesh, definedon=bnd) for _ in range(self.n_trans + self.n_rot)]
-        self.fes = ngs.FESpace([Xs, Qs, Ss, self.mesh_space(spaces), *extra])
+        self.mesh_extra = self.mesh_extra_spaces(spaces)
+        self.fes = ngs.FESpace([Xs, Qs, Ss, self.mesh_space(spaces), *self.mesh_extra, *extra])
         self.solution = ngs.GridFunction(self.fes)
         self._build_forms()
 
@@ -71,6 +72,10 @@ class FluidSystem:
         """Space of the mesh unknown: the displacement d ∈ [P2]³ (BGN, (F3)–(F4))."""
         return spaces[0]
 
+    def mesh_extra_spaces(self, spaces) -> list:
+        """Further unknowns of the mesh equations (none for BGN)."""
+        return []
+
     def stress_fields(self, V, H) -> Fields:
         return model_fields(self.model, self.state, V, H)
 
@@ -81,7 +86,7 @@ class FluidSystem:
         return ([rho / tau * ngs.InnerProduct(V, W), rho * ngs.InnerProduct(G(V) * w, W)],
                 [rho / tau * ngs.InnerProduct(st.V, W)])
 
-    def mesh_terms(self, V, H, d, psi, Y, nu):
+    def mesh_terms(self, V, H, d, psi, Y, nu, extra_trials=(), extra_tests=()):
         """(F3) and (F4): the lhs list and the rhs (one term, summed with the area feedback's)."""
         tau = self.tau
         return ([H * ngs.InnerProduct(nu, Y) + ngs.InnerProduct(G(d), G(Y)),
@@ -99,7 +104,8 @@ class FluidSystem:
         dS = s.ds(quadrature.SYSTEM)
         GW, nW = G(W), n_of(W, nu)
         # one integrator per term: NGSolve assembles small compiled integrands ~3x faster than one big sum
-        lhs_m, rhs_m = self.mesh_terms(V, H, d, psi, Y, nu)
+        k = len(self.mesh_extra)
+        lhs_m, rhs_m = self.mesh_terms(V, H, d, psi, Y, nu, trials[4:4 + k], tests[4:4 + k])
         lhs = [p * div_C(W) + div_C(V) * q]
         rhs = [rhs_m + self.area_rate * q]
         if m.rho:
@@ -117,7 +123,7 @@ class FluidSystem:
                     out.append(sign * term)
         lhs += lhs_m
         # rigid-motion multipliers (Stokes limit)
-        mult_tr, mult_te = trials[4:], tests[4:]
+        mult_tr, mult_te = trials[4 + k:], tests[4 + k:]
         X = s.position
         for i in range(self.n_trans):
             lhs.append(mult_tr[i] * W[i] + mult_te[i] * V[i])

@@ -26,6 +26,7 @@ from scipy.optimize import curve_fit
 import lipidflow
 from lipidflow.geometry.harmonics import real_harmonic_cf
 from lipidflow.io.files import atomic_write_text
+from lipidflow.paper.metrics import crossing_time
 
 HERE = Path(__file__).resolve().parent
 
@@ -175,27 +176,39 @@ def part_paper(quick: bool, models=("nsh", "lh")) -> str:
 
 
 # ---------------------------------------------------------------------------------------------- (c) adaptive
+LEVELS = (17.0, 11.5, 10.0)
+
+
+def _answer(h: np.ndarray, times) -> np.ndarray:
+    """U_H at ``times`` and the crossing times t(17), t(11.5), t(10) (linear interpolation between steps)."""
+    U = np.interp(times, h[:, 0], h[:, 1])
+    tc = [crossing_time(h[:, 0], h[:, 1], lv) for lv in LEVELS]
+    return np.concatenate([U, [np.nan if x is None else x for x in tc]])
+
+
 def part_adaptive(quick: bool, models=None) -> str:
-    maxh, T = (0.3, 1.0)
+    maxh, T = 0.3, 1.0
     times = tuple(np.round(np.arange(0.1, T + 1e-9, 0.1), 10))
     lines = [f"## (c) adaptive BDF2 against fixed-τ Euler, paper experiment, maxh {maxh}, t ≤ {T:g}", "",
-             "Reference: Richardson extrapolation of fixed-τ BDF2 runs with τ = 2.5e-3 and 1.25e-3 "
-             "(U_ref = (4U_{τ/2} − U_τ)/3). Error = max over t = 0.1 … 1 of |U_H − U_ref|/U_ref.", "",
+             "Reference: Richardson extrapolation (order 2) of fixed-τ BDF2 runs with τ = 2.5e-3 and 1.25e-3, "
+             "A_ref = (4A_{τ/2} − A_τ)/3, for the answer A = (U_H(0.1), …, U_H(1), t(17), t(11.5), t(10)). "
+             "Error = max relative deviation over the 13 numbers. First step of the adaptive runs: 1e-3.", "",
              "| model | scheme | tol / τ | steps (accepted + rejected) | wall s | error |", "|---|---|---|---|---|---|"]
     models = models or (("nsh", "lh") if quick else ("nsh", "nsh_asym", "be", "lh"))
     for model in models:
-        u1 = paper_run(model, "bdf2", maxh, times, dt=2.5e-3)[0]
-        u2 = paper_run(model, "bdf2", maxh, times, dt=1.25e-3)[0]
-        ref = (4 * u2 - u1) / 3
-        for tol in (1e-3, 3e-4, 1e-4):
-            U, _, wall, steps, rej = paper_run(model, "bdf2", maxh, times, dt=1e-3, adaptive=True, tol=tol,
+        a1 = _answer(paper_run(model, "bdf2", maxh, times, dt=2.5e-3)[1], times)
+        a2 = _answer(paper_run(model, "bdf2", maxh, times, dt=1.25e-3)[1], times)
+        ref = (4 * a2 - a1) / 3
+        lines.append(f"| {model} | (reference − BDF2 τ = 1.25e-3) | | | | {fmt(float(np.nanmax(np.abs(a2 - ref) / ref)))} |")
+        for tol in (1e-3, 3e-4, 1e-4, 3e-5):
+            _, h, wall, steps, rej = paper_run(model, "bdf2", maxh, times, dt=1e-3, adaptive=True, tol=tol,
                                                dt_max=0.05)
-            err = float(np.max(np.abs(U - ref) / ref))
+            err = float(np.nanmax(np.abs(_answer(h, times) - ref) / ref))
             lines.append(f"| {model} | bdf2 adaptive | {tol:g} | {steps} + {rej} | {wall:.0f} | {fmt(err)} |")
             print(lines[-1], flush=True)
         for tau in (1e-2, 5e-3, 2.5e-3, 1.25e-3):
-            U, _, wall, steps, _ = paper_run(model, "euler", maxh, times, dt=tau)
-            err = float(np.max(np.abs(U - ref) / ref))
+            _, h, wall, steps, _ = paper_run(model, "euler", maxh, times, dt=tau)
+            err = float(np.nanmax(np.abs(_answer(h, times) - ref) / ref))
             lines.append(f"| {model} | euler | {tau:g} | {steps} | {wall:.0f} | {fmt(err)} |")
             print(lines[-1], flush=True)
     return "\n".join(lines)

@@ -114,12 +114,13 @@ FigForceOpt = Annotated[bool, typer.Option("--force", help="overwrite existing f
 
 @figure_app.command("results")
 def figure_results_cmd(
-        preset: Annotated[str, typer.Option(help="demo (maxh 0.3, dt 1e-2: <= 10 min on 2 cores) | paper (maxh 0.1, "
-                                                 "dt 1e-3, t_end 10: many hours)")] = "demo",
+        preset: Annotated[str, typer.Option(help="demo (maxh 0.3, adaptive BDF2) | paper (maxh 0.1, adaptive BDF2, "
+                                                 "t_end 10: hours) | demo-euler (maxh 0.3, the paper's Euler, "
+                                                 "dt 1e-2)")] = "demo",
         out: Annotated[Optional[Path], typer.Option(help="folder of the four runs and the figure "
                                                          "(default: runs/fig_results_<preset>)")] = None,
         maxh: Annotated[Optional[float], typer.Option(help="mesh size instead of the preset's")] = None,
-        dt: Annotated[Optional[float], typer.Option(help="time step instead of the preset's")] = None,
+        dt: Annotated[Optional[float], typer.Option(help="time step (adaptive: the first) instead of the preset's")] = None,
         t_end: Annotated[Optional[float], typer.Option("--t-end", help="end time of all four runs instead of the "
                                                                        "preset's")] = None,
         set_: SetOpt = None,

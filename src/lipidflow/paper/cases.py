@@ -2,13 +2,14 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 from ..config import ConfigError, RunConfig, apply_overrides, parse_config
 from ..models.base import TWO_THIRDS
 
 __all__ = ["RESULTS_RUNS", "PRESETS", "PUBLIC_PRESETS", "Preset", "ResultsRun", "results_configs", "n_steps",
+           "time_label", "ADAPTIVE_BDF2",
            "SNAPSHOT_LEVELS", "PAPER_INITIAL_U_H", "PAPER_EQUILIBRIUM_U_H", "BLUE", "APRICOT", "GREEN", "RED"]
 
 BLUE, APRICOT, GREEN, RED = "#1F5FAD", "#E8956B", "#2E9A48", "#C8252C"
@@ -42,26 +43,37 @@ RESULTS_RUNS: tuple[ResultsRun, ...] = (
 
 @dataclass(frozen=True)
 class Preset:
-    """Resolution of the Fig. results runs: mesh size, time step, end time per run, ParaView cadence."""
+    """Resolution of the Fig. results runs: mesh size, time step (the first one if adaptive), end time per run,
+    ParaView cadence and further ``[time]`` keys (scheme, adaptive, tol, dt_max)."""
 
     maxh: float
     dt: float
     t_end: dict
     vtk_every: int = 0
     description: str = ""
+    time: dict = field(default_factory=dict)
+
+
+#: The time stepping of the presets (validation/time_accuracy.md: this tolerance meets 0.5 % on the crossing
+#: times and U_H(t) of the paper experiment at maxh 0.3)
+ADAPTIVE_BDF2 = {"scheme": "bdf2", "adaptive": True, "tol": 1e-4, "dt_max": 0.05}
 
 
 PRESETS: dict[str, Preset] = {
     # at maxh 0.3 all four are within 0.5 % of their equilibrium U_H by t = 2 (BE, LH overshoot to ~5.2 and
     # come back by t ~ 1.5); t_end = 3 leaves a margin
-    "demo": Preset(0.3, 1e-2, {r.name: 3.0 for r in RESULTS_RUNS}, vtk_every=50,
-                   description="maxh 0.3, dt 1e-2 (about 4.5k DOFs; <= 10 min on 2 cores)"),
-    "paper": Preset(0.1, 1e-3, {r.name: 10.0 for r in RESULTS_RUNS}, vtk_every=100,
-                    description="maxh 0.1, dt 1e-3, t_end 10 (about 40k DOFs, 10^4 steps per run: many hours)"),
+    "demo": Preset(0.3, 1e-3, {r.name: 3.0 for r in RESULTS_RUNS}, vtk_every=10,
+                   description="maxh 0.3, adaptive BDF2 (about 4.5k DOFs)", time=ADAPTIVE_BDF2),
+    "paper": Preset(0.1, 1e-3, {r.name: 10.0 for r in RESULTS_RUNS}, vtk_every=20,
+                    description="maxh 0.1, adaptive BDF2, t_end 10 (about 40k DOFs)", time=ADAPTIVE_BDF2),
+    # the paper's own time stepping (backward Euler, constant τ), at the demo resolution
+    "demo-euler": Preset(0.3, 1e-2, {r.name: 3.0 for r in RESULTS_RUNS}, vtk_every=50,
+                         description="maxh 0.3, Euler dt 1e-2 (the paper's scheme)"),
     # hidden: the CI check of the command (seconds)
-    "tiny": Preset(0.45, 1e-2, {r.name: 0.05 for r in RESULTS_RUNS}, vtk_every=0, description="test only"),
+    "tiny": Preset(0.45, 1e-2, {r.name: 0.05 for r in RESULTS_RUNS}, vtk_every=0, description="test only",
+                   time={**ADAPTIVE_BDF2, "dt_max": 0.02}),
 }
-PUBLIC_PRESETS = ("demo", "paper")
+PUBLIC_PRESETS = ("demo", "paper", "demo-euler")
 
 
 def results_configs(preset: str = "demo", *, maxh: float | None = None, dt: float | None = None,
@@ -82,7 +94,7 @@ def results_configs(preset: str = "demo", *, maxh: float | None = None, dt: floa
             "model": {**run.model, **FLUID},
             "initial": {"velocity": [0.0, 0.0, 0.0], "angular_velocity": [0.0, 0.0, 0.0], "beta": TWO_THIRDS},
             "time": {"dt": float(p.dt if dt is None else dt),
-                     "t_end": float(p.t_end[run.name] if t_end is None else t_end)},
+                     "t_end": float(p.t_end[run.name] if t_end is None else t_end), **p.time},
             "output": {"csv_every": 1, "vtk_every": p.vtk_every, "plot": True},
         }
         source = f"figure results ({run.name})"
@@ -91,5 +103,12 @@ def results_configs(preset: str = "demo", *, maxh: float | None = None, dt: floa
 
 
 def n_steps(cfg: RunConfig) -> int:
-    """Steps of a run at its initial τ."""
-    return int(math.ceil(cfg.time.t_end / cfg.time.dt - 1e-9))
+    """Steps of a run at its initial τ (a cost ranking only; adaptive runs: t_end/dt_max, the fewest)."""
+    dt = cfg.time.dt_max if cfg.time.adaptive else cfg.time.dt
+    return int(math.ceil(cfg.time.t_end / dt - 1e-9))
+
+
+def time_label(cfg: RunConfig) -> str:
+    """How τ is chosen: "τ = 0.01 (euler)" or "adaptive bdf2, tol 1e-4"."""
+    tc = cfg.time
+    return f"adaptive {tc.scheme}, tol {tc.tol:g}" if tc.adaptive else f"τ = {tc.dt:g} ({tc.scheme})"

@@ -20,7 +20,7 @@ from ..io.plot import agg, save_figure
 from ..io.rundir import RunDir
 from ..loop import IterationInterval, RunFailed
 from .cases import (PAPER_EQUILIBRIUM_U_H, PAPER_INITIAL_U_H, RESULTS_RUNS, SNAPSHOT_LEVELS, ResultsRun, n_steps,
-                    results_configs)
+                    results_configs, time_label)
 from .render import PAPER_STYLE, beta_colormap, check_outputs, plain_log_ticks, render_surface
 from .snapshots import SnapshotRecorder, load_snapshots
 
@@ -150,7 +150,7 @@ def _run_on_cluster(plan: ResultsPlan, todo: list[str], jobs: int, echo, summari
                 f = client.submit(run_one, name, plan.configs[name].model_dump(), str(plan.folder(name)), threads,
                                   resources={RESOURCE: 1}, pure=False)
                 pending[f] = name
-                echo(f"{name}: queued ({n_steps(plan.configs[name])} steps)")
+                echo(f"{name}: queued ({time_label(plan.configs[name])})")
             wait_each(pending, done, idle, idle_s=poll_s)
         except KeyboardInterrupt:
             for f in pending:
@@ -177,7 +177,7 @@ def run_results(plan: ResultsPlan, jobs: int = 2, echo: Callable[[str], None] | 
     failures = []
     if todo and jobs <= 1:
         for name in todo:
-            echo(f"{name}: running ({n_steps(plan.configs[name])} steps)")
+            echo(f"{name}: running ({time_label(plan.configs[name])})")
             _collect(name, lambda: run_one(name, plan.configs[name].model_dump(), str(plan.folder(name))), echo,
                      summaries, failures)
     elif todo:
@@ -282,6 +282,7 @@ def figure_results(out: Path, preset: str = "demo", *, force: bool = False, jobs
     plan = plan_results(out, configs, force)
     summaries = run_results(plan, jobs=jobs, echo=echo)
     title = (f"preset {preset}: maxh {configs['be'].surface.maxh:g}, "
-             rf"$\tau$ = {configs['be'].time.dt:g}, $\Phi$ = {configs['be'].model.immobility}")
+             f"{time_label(configs['be'])}, "
+             rf"$\Phi$ = {configs['be'].model.immobility}")
     draw_results(out, paths=paths, title=title)
     return {"figure": paths, "runs": summaries, "plan": plan.states, "wall_time_s": time.perf_counter() - t0}

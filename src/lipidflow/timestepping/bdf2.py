@@ -1,18 +1,17 @@
 """The second-order scheme ``time.scheme = "bdf2"`` (docs/numerics.md §15): variable-step BDF2 for V, X and the
-extra fields, linearly implicit on the surface extrapolated to t^{n+1}, with a normal mesh velocity.
+extra fields, linearly implicit on the surface extrapolated to t^{n+1}, with an area-preserving mesh velocity.
 
 Step n → n+1 (τ = τ_n, ω = τ_n/τ_{n−1}, (α₀, α₁, α₂) of :func:`bdf2_coefficients`; the first step is BDF1):
 
-1. move the mesh to the extrapolated surface Γ̃ = X^n + ω d^n and take its P2 normal field N;
-2. solve (B1)–(B4) there for (V, p̃, H, e) with the extrapolated relative velocity w̃ and fields φ̃;
-3. move to X^{n+1} = Γ̃ + e, so d^{n+1} = ω d^n + e; V_o^{n+1} = (α₀X^{n+1} + α₁X^n + α₂X^{n−1})/τ is the
-   L² projection of (V^{n+1}·ν)ν (B4);
-4. the BDF2 sub-step of each extra field on Γ^{n+1} with w^{n+1} = V^{n+1} − V_o^{n+1}, H^{n+1}, K_h^{n+1}, g(φ̃).
+1. move the mesh to the extrapolated surface Γ̃ = X^n + ω d^n; its P2 normal field N; K_h(Γ̃);
+2. (B0) the BDF2 step of each extra field on Γ̃ with the extrapolations w̃, H̃, φ̃;
+3. (B1)–(B4), (B6) on Γ̃ for (V, p̃, H, e, φ, λ) with φ^{n+1};
+4. move to X^{n+1} = Γ̃ + e: d^{n+1} = ω d^n + e, V_o^{n+1} = (α₀X^{n+1} + α₁X^n + α₂X^{n−1})/τ = Π[(V·ν)ν + ∇φ],
+   w^{n+1} = V^{n+1} − V_o^{n+1}.
 
-Why the mesh moves normally (no BGN tangential motion as in the Euler scheme): BGN's tangential redistribution
-contracts the distance to its equilibrium mesh by a fixed factor per *step* (0.975 on the l = 2 test mesh), not
-per unit time, so the mesh at time t — and with it the spatial error — depends on the number of steps. That is a
-first-order (initially sub-first-order) error in τ which no time-stepping formula removes (§15.1).
+Why not BGN's tangential motion as in the Euler scheme: it contracts the distance to its equilibrium mesh by a
+fixed factor per *step* (0.975 on the l = 2 test mesh), so the mesh at time t — and with it the spatial error —
+depends on the number of steps: a first-order error in τ that no time-stepping formula removes (§15.1).
 """
 from __future__ import annotations
 
@@ -38,8 +37,9 @@ def bdf2_coefficients(omega: float) -> tuple[float, float, float]:
 
 
 class _BDF2System(FluidSystem):
-    """(B1)–(B4) of docs/numerics.md §15 on Γ̃ (the mesh is there while assembling); mesh unknown e ∈ [P2]³,
-    X^{n+1} = Γ̃ + e; N is the P2 normal field of Γ̃ (the curvature equation is tested with ψN)."""
+    """(B1)–(B4), (B6) of docs/numerics.md §15 on Γ̃ (the mesh is there while assembling); mesh unknowns
+    e ∈ [P2]³ (X^{n+1} = Γ̃ + e), the potential φ ∈ P2 of the tangential mesh velocity and its multiplier;
+    N is the P2 normal field of Γ̃ (the curvature equation is tested with ψN)."""
 
     def __init__(self, stepper: "BDF2Stepper"):
         self.c, self.hist, self.N = stepper.coef, stepper.hist, stepper.N
@@ -128,7 +128,8 @@ class _BDF2FieldStep:
 
 class BDF2Stepper(ALEStepper):
     """:class:`ALEStepper` with the variable-step BDF2 scheme (docs/numerics.md §15). Its restart arrays add
-    the history V^{n−1}, w^n, w^{n−1}, φ^{n−1} and A^{n−1}."""
+    the history V^{n−1}, H^{n−1}, w^n, w^{n−1}, φ^{n−1} and A^{n−1}. ``fields_first=False`` solves the fields after
+    the fluid step (which then uses φ̃) instead of before it."""
 
     scheme = "bdf2"
     order = 2   # of the scheme; the local-error estimate uses it

@@ -158,13 +158,16 @@ def paper_run(model: str, scheme: str, maxh: float, times=PAPER_TIMES, **time_ke
 def part_paper(quick: bool, models=("nsh", "lh")) -> str:
     maxh = 0.3
     taus = [0.02, 0.01, 0.005] if quick else [0.02, 0.01, 0.005, 0.0025]
-    tau_ref = 0.000625
+    tau_ref = 0.00125 if quick else 0.000625
     lines = [f"## (b) paper experiment, maxh {maxh}: U_H at t = {', '.join(map(str, PAPER_TIMES))}", "",
-             f"Reference: BDF2 with τ = {tau_ref:g}. Error = max over the four times of |U_H − U_H,ref|/U_H,ref.", "",
+             f"Reference: the same scheme with τ = {tau_ref:g} (the schemes move the mesh differently, §15.1, so "
+             "their τ → 0 limits differ by a space error; the last row of each model gives that difference). "
+             "Error = max over the four times of |U_H − U_H,ref|/U_H,ref.", "",
              "| model | scheme | τ | steps | wall s | error | EOC |", "|---|---|---|---|---|---|---|"]
     for model in models:
-        ref = paper_run(model, "bdf2", maxh, dt=tau_ref)[0]
+        refs = {}
         for scheme in ("euler", "bdf2"):
+            ref = refs[scheme] = paper_run(model, scheme, maxh, dt=tau_ref)[0]
             errs = []
             for tau in taus:
                 U, _, wall, steps, _ = paper_run(model, scheme, maxh, dt=tau)
@@ -172,6 +175,8 @@ def part_paper(quick: bool, models=("nsh", "lh")) -> str:
                 lines.append(f"| {model} | {scheme} | {tau:g} | {steps} | {wall:.0f} | {fmt(errs[-1])} | |")
                 print(lines[-1], flush=True)
             lines[-1] = lines[-1][:-3] + f"| **{eoc(errs):.2f}** |"
+        diff = float(np.max(np.abs(refs["euler"] - refs["bdf2"]) / refs["bdf2"]))
+        lines.append(f"| {model} | euler − bdf2 references | {tau_ref:g} | | | {fmt(diff)} | |")
     return "\n".join(lines)
 
 
@@ -190,27 +195,33 @@ def part_adaptive(quick: bool, models=None) -> str:
     maxh, T = 0.3, 1.0
     times = tuple(np.round(np.arange(0.1, T + 1e-9, 0.1), 10))
     lines = [f"## (c) adaptive BDF2 against fixed-τ Euler, paper experiment, maxh {maxh}, t ≤ {T:g}", "",
-             "Reference: Richardson extrapolation (order 2) of fixed-τ BDF2 runs with τ = 2.5e-3 and 1.25e-3, "
-             "A_ref = (4A_{τ/2} − A_τ)/3, for the answer A = (U_H(0.1), …, U_H(1), t(17), t(11.5), t(10)). "
-             "Error = max relative deviation over the 13 numbers. First step of the adaptive runs: 1e-3.", "",
+             "The answer A = (U_H(0.1), …, U_H(1), t(17), t(11.5), t(10)); error = max relative deviation over "
+             "these 13 numbers from the scheme's own τ → 0 limit on this mesh: Richardson extrapolation of fixed-τ "
+             "runs, BDF2 (order 2) from τ = 2.5e-3 and 1.25e-3, Euler (order 1) from τ = 2.5e-3 and 1.25e-3. "
+             "First step of the adaptive runs: 1e-3, dt_max 0.05.", "",
              "| model | scheme | tol / τ | steps (accepted + rejected) | wall s | error |", "|---|---|---|---|---|---|"]
     models = models or (("nsh", "lh") if quick else ("nsh", "nsh_asym", "be", "lh"))
     for model in models:
         a1 = _answer(paper_run(model, "bdf2", maxh, times, dt=2.5e-3)[1], times)
         a2 = _answer(paper_run(model, "bdf2", maxh, times, dt=1.25e-3)[1], times)
         ref = (4 * a2 - a1) / 3
-        lines.append(f"| {model} | (reference − BDF2 τ = 1.25e-3) | | | | {fmt(float(np.nanmax(np.abs(a2 - ref) / ref)))} |")
-        for tol in (1e-3, 3e-4, 1e-4, 3e-5):
+        for tol in (1e-3, 3e-4, 1e-4):
             _, h, wall, steps, rej = paper_run(model, "bdf2", maxh, times, dt=1e-3, adaptive=True, tol=tol,
                                                dt_max=0.05)
             err = float(np.nanmax(np.abs(_answer(h, times) - ref) / ref))
             lines.append(f"| {model} | bdf2 adaptive | {tol:g} | {steps} + {rej} | {wall:.0f} | {fmt(err)} |")
             print(lines[-1], flush=True)
+        euler = {}
         for tau in (1e-2, 5e-3, 2.5e-3, 1.25e-3):
             _, h, wall, steps, _ = paper_run(model, "euler", maxh, times, dt=tau)
-            err = float(np.nanmax(np.abs(_answer(h, times) - ref) / ref))
+            euler[tau] = (_answer(h, times), steps, wall)
+        ref_e = 2 * euler[1.25e-3][0] - euler[2.5e-3][0]
+        for tau, (a, steps, wall) in euler.items():
+            err = float(np.nanmax(np.abs(a - ref_e) / ref_e))
             lines.append(f"| {model} | euler | {tau:g} | {steps} | {wall:.0f} | {fmt(err)} |")
             print(lines[-1], flush=True)
+        diff = float(np.nanmax(np.abs(ref_e - ref) / ref))
+        lines.append(f"| {model} | Euler limit − BDF2 limit (space error of the mesh motion) | | | | {fmt(diff)} |")
     return "\n".join(lines)
 
 

@@ -157,9 +157,12 @@ def test_results_configs_are_the_papers():
     assert (lh.a_hat, lh.varpi, lh.kappa, lh.kappa_bar, lh.H0, lh.H0_hat, lh.L) == (0, 1, 0.2, 0.2, -1.77, 0, 0.1)
     assert (cfgs["nsh_sym"].model.H0, cfgs["nsh_asym"].model.H0) == (0.0, -1.77)
     assert cfgs["nsh_sym"].model.kappa == 0.2
+    assert all(c.time.scheme == "bdf2" and c.time.adaptive for c in cfgs.values())
     demo = paper.results_configs("demo", overrides=["model.immobility=material"])
-    assert all(c.surface.maxh == 0.3 and c.time.dt == 1e-2 and c.model.immobility == "material"
+    assert all(c.surface.maxh == 0.3 and c.time.adaptive and c.model.immobility == "material"
                for c in demo.values())
+    euler = paper.results_configs("demo-euler")
+    assert all(c.time.scheme == "euler" and not c.time.adaptive and c.time.dt == 1e-2 for c in euler.values())
 
 
 def test_results_bad_preset_exit_2(tmp_path):

@@ -12,6 +12,7 @@ from lipidflow.models import (BEParams, HydrodynamicSurfaceLandauHelfrich, LHPar
                               SurfaceBerisEdwards, SurfaceNavierStokesHelfrich)
 from lipidflow.models.maps import be_to_lh
 from lipidflow.timestepping.ale import ALEStepper
+from lipidflow.timestepping.bdf2 import BDF2Stepper
 
 from tests.physics.identities import assembled as _assembled, beta0 as _beta0, pair as _pair  # noqa: E402
 from tests.physics.identities import positions as _positions, rel as _rel  # noqa: E402
@@ -135,8 +136,9 @@ def _stable_root(g, lo=0.3, hi=1.2):
     raise AssertionError("no stable root")
 
 
+@pytest.mark.parametrize("scheme", ["euler", "bdf2"])
 @pytest.mark.parametrize("name,R", [("be", 1.0), ("lh", 1.128)])
-def test_uniform_beta_relaxes_to_stable_root_on_sphere(name, R):
+def test_uniform_beta_relaxes_to_stable_root_on_sphere(name, R, scheme):
     """On a sphere of radius R a uniform β obeys m β̇ = β g(β; −2/R, 1/R²) and relaxes to the stable root
     (BE, R = 1: 0.64365; LH, R = 1.128, H0 = −1.77: ≈ 0.683, docs/numerics.md §12)."""
     if name == "be":
@@ -146,7 +148,7 @@ def test_uniform_beta_relaxes_to_stable_root_on_sphere(name, R):
         p = LHParams(kappa=0.2, kappa_bar=0.2, H0=-1.77, L=0.1)
         model, g = HydrodynamicSurfaceLandauHelfrich(p), (lambda b: _g_lh(b, R, p))
     beta_eq = _stable_root(g)
-    st = ALEStepper(model, sphere(R, 0.25 * R), 0.02)
+    st = (ALEStepper if scheme == "euler" else BDF2Stepper)(model, sphere(R, 0.25 * R), 0.02)
     st.initialize(beta=0.55)
     for _ in range(60):
         st.step()

@@ -118,3 +118,15 @@ def test_lh_with_frozen_beta_equals_nsh_with_bdf2():
     a, b = pair(HydrodynamicSurfaceLandauHelfrich(lh, freeze_beta=True), SurfaceNavierStokesHelfrich(nsh), 2 / 3,
                 stepper=BDF2Stepper)
     _compare_trajectories(a, b, steps=10, keys=("E_kin", "U_H", "area", "volume", "dissipation"))
+
+
+def test_adaptive_euler_uses_the_first_order_estimate():
+    """Step-size control works with the Euler scheme too (order-1 Milne estimate): t_end is hit exactly, τ
+    varies, and a 10× smaller tol needs more steps (≈ √10× for a first-order scheme)."""
+    steps = {}
+    for tol in (1e-3, 1e-4):
+        _, sim = _l2_mode("euler", rho=1.0, adaptive={"adaptive": True, "tol": tol, "dt": 1e-3, "dt_max": 0.1})
+        assert sim.clock.t == pytest.approx(T, abs=1e-12)
+        assert sim.stepper.estimator.order == 1
+        steps[tol] = sim.clock.step
+    assert steps[1e-4] > 2 * steps[1e-3], steps

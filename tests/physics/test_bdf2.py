@@ -130,3 +130,29 @@ def test_adaptive_euler_uses_the_first_order_estimate():
         assert sim.stepper.estimator.order == 1
         steps[tol] = sim.clock.step
     assert steps[1e-4] > 2 * steps[1e-3], steps
+
+
+def test_reparametrize_keeps_the_shape_and_carries_the_fields():
+    """BGN passes with V = 0 move the nodes tangentially: area and volume change by O(h³) only, a field that is a
+    function of the position (here V = X) is carried to the new nodes (it stays ≈ X there), and the next step
+    restarts the history (BDF1)."""
+    import ngsolve as ngs
+
+    from lipidflow.diagnostics.energies import max_norm
+    from lipidflow.geometry.surfaces import Perturbation, sphere
+
+    s = sphere(1.0, 0.4, [Perturbation(3, 2, 0.3)])
+    st = BDF2Stepper(SurfaceNavierStokesHelfrich(NSHParams()), s, 1e-2)
+    st.initialize(redistribute=0)           # leave the nodes where the radial map put them
+    st.state.V.Set(s.position, definedon=s.mesh.Boundaries(".*"))
+    A, vol = s.area(), s.volume()
+    X0 = s.vertex_positions().copy()
+    st.reparametrize(passes=3)
+    moved = np.abs(s.vertex_positions() - X0).max()
+    assert moved > 1e-3                     # the nodes did move
+    assert abs(s.area() / A - 1) < 1e-4 and abs(s.volume() / vol - 1) < 1e-4
+    # carried: V(x_new) ≈ x_new; not carried it would be off by the node motion
+    assert max_norm(s, st.state.V - s.position) < 0.1 * moved
+    assert st.restart_history
+    st.step()
+    assert st.coef["omega"].Get() == 0.0 and not st.restart_history

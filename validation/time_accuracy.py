@@ -93,22 +93,19 @@ def fit_mode(rec: np.ndarray, rho: float, t_min: float) -> tuple[float, float]:
 
 
 def part_mode(quick: bool, models=None) -> str:
-    lines = ["## (a) l = 2 mode of the unit sphere (NSH, κ = 0.2, υ = 1, amplitude 0.05, maxh 0.45)", ""]
+    lines = ["## (a) l = 2 mode of the unit sphere (NSH, κ = 0.2, υ = 1, amplitude 0.05, maxh 0.45)", "",
+             "a(t) = ∫(|X| − R₀) Y₂₀ / ∫Y₂₀², sampled every 0.04. Errors against the same scheme with τ/4 of the "
+             "smallest τ (the schemes move the mesh differently, so their τ → 0 limits differ by a space error); "
+             "σ, ω fitted to a(t) = A e^{σt} cos(ωt + φ) + c (ρ = 1) or A e^{σt} + c (ρ = 0) on t ≥ t_min.", ""]
     for rho, T, t_min in ((0.0, 2.0, 0.3), (1.0, 6.0, 0.5)):
         taus = [0.04, 0.02, 0.01] if not quick else [0.04, 0.02]
         tau_ref = taus[-1] / 4
         sample = 0.04
-        ref, wall_ref, R = mode_run("bdf2", rho, tau_ref, T, sample)
-        sig_ex, om_ex = analytic_mode(2, R, rho)
-        sig_ref, om_ref = fit_mode(ref, rho, t_min)
-        lines += [f"### ρ = {rho:g}: t ∈ [0, {T:g}], reference BDF2 τ = {tau_ref:g} ({wall_ref:.0f} s)", "",
-                  f"analytic (R = {R:.4f}): σ = {sig_ex:.4f}" + (f", ω = {om_ex:.4f}" if rho else "") +
-                  f"; fitted from the reference: σ = {sig_ref:.4f}" + (f", ω = {om_ref:.4f}" if rho else "") +
-                  f" (space error of maxh 0.45 and the fit window t ≥ {t_min:g})", "",
-                  "| scheme | τ | steps | wall s | max_t |a − a_ref| | EOC | |σ − σ_ref| | EOC |" +
-                  (" |ω − ω_ref| | EOC |" if rho else ""),
-                  "|---|---|---|---|---|---|---|---|" + ("---|---|" if rho else "")]
+        R = None
+        block = []
         for scheme in ("euler", "bdf2"):
+            ref, wall_ref, R = mode_run(scheme, rho, tau_ref, T, sample)
+            sig_ref, om_ref = fit_mode(ref, rho, t_min)
             rows = []
             for tau in taus:
                 rec, wall, _ = mode_run(scheme, rho, tau, T, sample)
@@ -116,16 +113,25 @@ def part_mode(quick: bool, models=None) -> str:
                 err_a = float(np.abs(rec[:n, 1] - ref[:n, 1]).max())
                 sig, om = fit_mode(rec, rho, t_min)
                 rows.append((tau, int(round(T / tau)), wall, err_a, abs(sig - sig_ref), abs(om - om_ref)))
-            ea, es, eo = (eoc([r[k] for r in rows]) for k in (3, 4, 5))
+            rates = [eoc([r[k] for r in rows]) if all(r[k] > 0 for r in rows) else float("nan") for k in (3, 4, 5)]
             for i, (tau, n, wall, a, ds, dw) in enumerate(rows):
                 last = i == len(rows) - 1
-                cells = [scheme, f"{tau:g}", str(n), f"{wall:.0f}", fmt(a), f"**{ea:.2f}**" if last else "",
-                         fmt(ds), f"**{es:.2f}**" if last else ""]
+                cells = [scheme, f"{tau:g}", str(n), f"{wall:.0f}", fmt(a), f"**{rates[0]:.2f}**" if last else "",
+                         fmt(ds), f"**{rates[1]:.2f}**" if last else ""]
                 if rho:
-                    cells += [fmt(dw), f"**{eo:.2f}**" if last else ""]
-                lines.append("| " + " | ".join(cells) + " |")
-            print("\n".join(lines[-len(rows):]), flush=True)
-        lines.append("")
+                    cells += [fmt(dw), f"**{rates[2]:.2f}**" if last else ""]
+                block.append("| " + " | ".join(cells) + " |")
+                print(block[-1], flush=True)
+            block.append(f"| {scheme} reference τ = {tau_ref:g} | | | {wall_ref:.0f} | | | σ = {sig_ref:.4f} | |" +
+                         (f" ω = {om_ref:.4f} | |" if rho else ""))
+        sig_ex, om_ex = analytic_mode(2, R, rho)
+        lines += [f"### ρ = {rho:g}: t ∈ [0, {T:g}], fit window t ≥ {t_min:g}", "",
+                  f"Analytic (docs/numerics.md §12, R = {R:.4f}): σ = {sig_ex:.4f}" +
+                  (f", ω = {om_ex:.4f}" if rho else "") + " (the references differ from it by the space error of "
+                  "maxh 0.45).", "",
+                  "| scheme | τ | steps | wall s | max_t |a − a_ref| | EOC | |σ − σ_ref| | EOC |" +
+                  (" |ω − ω_ref| | EOC |" if rho else ""),
+                  "|---|---|---|---|---|---|---|---|" + ("---|---|" if rho else ""), *block, ""]
     return "\n".join(lines)
 
 

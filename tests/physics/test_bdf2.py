@@ -121,15 +121,16 @@ def test_lh_with_frozen_beta_equals_nsh_with_bdf2():
 
 
 def test_adaptive_euler_uses_the_first_order_estimate():
-    """Step-size control works with the Euler scheme too (order-1 Milne estimate): t_end is hit exactly, τ
-    varies, and a 10× smaller tol needs more steps (≈ √10× for a first-order scheme)."""
+    """Step-size control works with the Euler scheme too (order-1 Milne estimate on X·ν): t_end is hit exactly,
+    and a 10× smaller tol needs ≈ √10× the steps, as for a first-order scheme (measured 17 / 40 / 131 steps at
+    tol 1e-4 / 1e-5 / 1e-6)."""
     steps = {}
-    for tol in (1e-3, 1e-4):
+    for tol in (1e-4, 1e-5):
         _, sim = _l2_mode("euler", rho=1.0, adaptive={"adaptive": True, "tol": tol, "dt": 1e-3, "dt_max": 0.1})
         assert sim.clock.t == pytest.approx(T, abs=1e-12)
         assert sim.stepper.estimator.order == 1
         steps[tol] = sim.clock.step
-    assert steps[1e-4] > 2 * steps[1e-3], steps
+    assert steps[1e-5] > 2 * steps[1e-4], steps
 
 
 def test_reparametrize_keeps_the_shape_and_carries_the_fields():

@@ -80,7 +80,7 @@ class ALEStepper:
         """Estimate the local error of every step (``local_error``; docs/numerics.md §15.3)."""
         from .error import LocalErrorEstimator
 
-        self.estimator = LocalErrorEstimator(self, self.order)
+        self.estimator = LocalErrorEstimator(self, self.order, nodal_fields=self.scheme != "euler")
 
     def set_dt(self, dt: float) -> None:
         self.tau.Set(dt)

@@ -8,8 +8,10 @@ extrapolation q̂ of degree k through q^n, …, q^{n−k} (free: no extra solve)
                                                             τ/(τ + α₀(τ + τ₁ + τ₂))   (k = 2),
 
 τ₁ = τ_{n−1}, τ₂ = τ_{n−2}, α₀ = (1 + 2ω)/(1 + ω). The quantities are the position X (its normal component: the
-tangential node motion is a parametrisation, and BGN's is not smooth in time), V (ρ > 0; for ρ = 0 it is not a
-dynamic unknown) and the extra fields φ (β). The error of a step is
+tangential node motion is a parametrisation), V (ρ > 0; for ρ = 0 it is not a dynamic unknown) and the extra
+fields φ (β). With the Euler scheme only X·ν: BGN's tangential node motion is not smooth in time (§15.1), so the
+nodal histories of V and φ are not either (measured: tol 1e-4 on the inertial l = 2 mode rejected 858 of 1982
+steps with V in the estimate). The error of a step is
 
     err = max_q ‖LTE_q‖_{L²(Γ^{n+1})} / (√A · s_q),   s_X = R₀,  s_V = RMS(V^{n+1}) + R₀/(unit time),
                                                        s_φ = RMS(φ^{n+1}) + 10⁻³,
@@ -59,14 +61,15 @@ class LocalErrorEstimator:
     estimates its local error (the module docstring). ``begin()`` before the step, ``finish(τ)`` after it
     returns err: None in the first step (no history); the second BDF2 step uses the order-1 estimate."""
 
-    def __init__(self, stepper, order: int):
+    def __init__(self, stepper, order: int, nodal_fields: bool = True):
         self.stepper, self.order = stepper, int(order)
         st, s = stepper.state, stepper.surface
         self.surface = s
         self.current = {"X": s.displacement}
-        if stepper.model.rho:
-            self.current["V"] = st.V
-        self.current.update(st.fields)
+        if nodal_fields:    # False for BGN meshes: their tangential node motion makes nodal histories rough
+            if stepper.model.rho:
+                self.current["V"] = st.V
+            self.current.update(st.fields)
         self.levels = {name: [ngs.GridFunction(gf.space) for _ in range(self.order + 1)]
                        for name, gf in self.current.items()}    # [q^n, q^{n−1}, …, q^{n−k}]
         self.taus: list[float] = []                            # [τ_{n−1}, τ_{n−2}, …] of the stored levels

@@ -8,13 +8,14 @@ extrapolation q̂ of degree k through q^n, …, q^{n−k} (free: no extra solve)
                                                             τ/(τ + α₀(τ + τ₁ + τ₂))   (k = 2),
 
 τ₁ = τ_{n−1}, τ₂ = τ_{n−2}, α₀ = (1 + 2ω)/(1 + ω). The quantities are the position X (its normal component: the
-tangential node motion is a parametrisation), V (ρ > 0; for ρ = 0 it is not a dynamic unknown) and the extra
-fields φ (β). With the Euler scheme only X·ν: BGN's tangential node motion is not smooth in time (§15.1), so the
-nodal histories of V and φ are not either (measured: tol 1e-4 on the inertial l = 2 mode rejected 858 of 1982
-steps with V in the estimate). The error of a step is
+tangential node motion is a parametrisation) and the extra fields φ (β). Not V: its constrained part jumps after a
+(re)start by an amount independent of the step (the first step's V satisfies Div_C V = r_A on Γ⁰, not on Γ¹;
+measured on the paper experiment: the V estimate of step 2 was 2.1e-3 / 1.5e-3 / 1.5e-3 at τ = 1e-3 / 1e-5 / 1e-7,
+which drove τ to dt_min), and X·ν, which integrates V·ν, keeps the dynamics controlled. With the Euler scheme only
+X·ν: BGN's tangential node motion is not smooth in time (§15.1), so the nodal histories of φ are not either (with V
+and β in the estimate, tol 1e-4 on the inertial l = 2 mode rejected 858 of 1982 steps). The error of a step is
 
-    err = max_q ‖LTE_q‖_{L²(Γ^{n+1})} / (√A · s_q),   s_X = R₀,  s_V = RMS(V^{n+1}) + R₀/(unit time),
-                                                       s_φ = RMS(φ^{n+1}) + 10⁻³,
+    err = max_q ‖LTE_q‖_{L²(Γ^{n+1})} / (√A · s_q),   s_X = R₀,  s_φ = RMS(φ^{n+1}) + 10⁻³,
 
 R₀ = √(A₀/4π): a relative RMS error per step (the controller compares it with ``time.tol``).
 """
@@ -66,9 +67,9 @@ class LocalErrorEstimator:
         st, s = stepper.state, stepper.surface
         self.surface = s
         self.current = {"X": s.displacement}
+        # V is not estimated: its constrained part jumps after a (re)start, independently of τ (the first step's
+        # V satisfies Div_C V = r_A on Γ^0, not on Γ^1); X·ν integrates V·ν, so the dynamics stay controlled
         if nodal_fields:    # False for BGN meshes: their tangential node motion makes nodal histories rough
-            if stepper.model.rho:
-                self.current["V"] = st.V
             self.current.update(st.fields)
         self.levels = {name: [ngs.GridFunction(gf.space) for _ in range(self.order + 1)]
                        for name, gf in self.current.items()}    # [q^n, q^{n−1}, …, q^{n−k}]

@@ -54,8 +54,8 @@ class Preset:
     time: dict = field(default_factory=dict)
 
 
-#: The time stepping of the presets (validation/time_accuracy.md: this tolerance meets 0.5 % on the crossing
-#: times and U_H(t) of the paper experiment at maxh 0.3)
+#: The time stepping of the presets: on the paper experiment at maxh 0.3 tol 3e-4 gave 0.25 % and 1e-3 0.9 % (NSH;
+#: validation/time_accuracy_adaptive_partial.md) on U_H(t) and the crossing times; 1e-4 leaves a margin
 ADAPTIVE_BDF2 = {"scheme": "bdf2", "adaptive": True, "tol": 1e-4, "dt_max": 0.05}
 
 
@@ -63,7 +63,8 @@ PRESETS: dict[str, Preset] = {
     # at maxh 0.3 all four are within 0.5 % of their equilibrium U_H by t = 2 (BE, LH overshoot to ~5.2 and
     # come back by t ~ 1.5); t_end = 3 leaves a margin
     "demo": Preset(0.3, 1e-3, {r.name: 3.0 for r in RESULTS_RUNS}, vtk_every=10,
-                   description="maxh 0.3, adaptive BDF2 (about 4.5k DOFs)", time=ADAPTIVE_BDF2),
+                   description="maxh 0.3, adaptive BDF2 (about 4.5k DOFs; about 4 min on 2 cores)",
+                   time=ADAPTIVE_BDF2),
     "paper": Preset(0.1, 1e-3, {r.name: 10.0 for r in RESULTS_RUNS}, vtk_every=20,
                     description="maxh 0.1, adaptive BDF2, t_end 10 (about 40k DOFs)", time=ADAPTIVE_BDF2),
     # the paper's own time stepping (backward Euler, constant τ), at the demo resolution

@@ -54,8 +54,9 @@ class Preset:
     time: dict = field(default_factory=dict)
 
 
-#: The time stepping of the presets: on the paper experiment at maxh 0.3 tol 3e-4 gave 0.25 % and 1e-3 0.9 % (NSH;
-#: validation/time_accuracy_adaptive_partial.md) on U_H(t) and the crossing times; 1e-4 leaves a margin
+#: The time stepping of the presets. Measured on NSH, maxh 0.3, t ≤ 1 (validation/time_accuracy_adaptive_partial.md):
+#: with the current estimate (X·ν and β, no V) tol 1e-4 gives 3.1 % on U_H(t) and the crossing times in 75 steps;
+#: the earlier estimate with V gave 0.25 % at tol 3e-4 (321 steps) but collapsed τ on BE/LH (docs §15.3)
 ADAPTIVE_BDF2 = {"scheme": "bdf2", "adaptive": True, "tol": 1e-4, "dt_max": 0.05}
 
 

@@ -68,7 +68,8 @@ class LocalErrorEstimator:
         self.surface = s
         self.current = {"X": s.displacement}
         # V is not estimated: its constrained part jumps after a (re)start, independently of τ (the first step's
-        # V satisfies Div_C V = r_A on Γ^0, not on Γ^1); X·ν integrates V·ν, so the dynamics stay controlled
+        # V satisfies Div_C V = r_A on Γ^0, not on Γ^1). Known weakness: without V the estimate is too lax for
+        # inertial runs (validation/time_accuracy_adaptive_partial.md); V should count once its history is clean
         if nodal_fields:    # False for BGN meshes: their tangential node motion makes nodal histories rough
             self.current.update(st.fields)
         self.levels = {name: [ngs.GridFunction(gf.space) for _ in range(self.order + 1)]

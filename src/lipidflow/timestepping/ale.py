@@ -148,21 +148,7 @@ class ALEStepper:
         if self.area_correction:
             An = s.area()
             self.area_rate.Set((st.A0 - An) / (self.dt * An))
-        with ngs.TaskManager():
-            sysm.a.Assemble()
-            sysm.f.Assemble()
-            t1 = time.perf_counter()
-            try:
-                # all DOFs are free: no FreeDofs mask (it makes NGSolve copy the matrix). A fresh
-                # factorisation each step: PARDISO's Update() path is not bitwise reproducible on restart.
-                inv = sysm.a.mat.Inverse(inverse=self.inverse)
-            except Exception as exc:  # noqa: BLE001 - the solver's own message is kept
-                raise SolveError(f"factorisation failed: {exc}") from exc
-            t2 = time.perf_counter()
-            sysm.solution.vec.data = inv * sysm.f.vec
-            t3 = time.perf_counter()
-        if not np.all(np.isfinite(sysm.solution.vec.FV().NumPy())):
-            raise SolveError("linear solve returned non-finite values")
+        t1, t2, t3 = self._solve_system()
         st.dissipation = sysm.dissipation_rate()  # D^{n+1} on Γ_h^n
         for sub in self.substeps:
             st.dissipation += sub.rate_dissipation()
@@ -178,6 +164,27 @@ class ALEStepper:
         t4 = time.perf_counter()
         return StepTimings(substeps=t0 - t_start, assembly=t1 - t0, factorization=t2 - t1, solve=t3 - t2,
                            total=t4 - t_start)
+
+    def _solve_system(self) -> tuple[float, float, float]:
+        """Assemble, factorise and solve the fluid system on the current mesh; SolveError on failure.
+        Returns the times after assembly, factorisation and solve."""
+        sysm = self.system
+        with ngs.TaskManager():
+            sysm.a.Assemble()
+            sysm.f.Assemble()
+            t1 = time.perf_counter()
+            try:
+                # all DOFs are free: no FreeDofs mask (it makes NGSolve copy the matrix). A fresh
+                # factorisation each step: PARDISO's Update() path is not bitwise reproducible on restart.
+                inv = sysm.a.mat.Inverse(inverse=self.inverse)
+            except Exception as exc:  # noqa: BLE001 - the solver's own message is kept
+                raise SolveError(f"factorisation failed: {exc}") from exc
+            t2 = time.perf_counter()
+            sysm.solution.vec.data = inv * sysm.f.vec
+            t3 = time.perf_counter()
+        if not np.all(np.isfinite(sysm.solution.vec.FV().NumPy())):
+            raise SolveError("linear solve returned non-finite values")
+        return t1, t2, t3
 
     # ------------------------------------------------------------------ restart
     def state_arrays(self) -> dict:

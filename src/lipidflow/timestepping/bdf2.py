@@ -197,19 +197,7 @@ class BDF2Stepper(ALEStepper):
                 diss_fields += sub.rate_dissipation()
         t_sub = time.perf_counter() - t_sub
         try:
-            with ngs.TaskManager():
-                sysm.a.Assemble()
-                sysm.f.Assemble()
-                t1 = time.perf_counter()
-                try:
-                    inv = sysm.a.mat.Inverse(inverse=self.inverse)
-                except Exception as exc:  # noqa: BLE001 - the solver's own message is kept
-                    raise SolveError(f"factorisation failed: {exc}") from exc
-                t2 = time.perf_counter()
-                sysm.solution.vec.data = inv * sysm.f.vec
-                t3 = time.perf_counter()
-            if not np.all(np.isfinite(sysm.solution.vec.FV().NumPy())):
-                raise SolveError("linear solve returned non-finite values")
+            t1, t2, t3 = self._solve_system()
         except SolveError:
             shift.data = -omega * st.d.vec
             s.move(shift)                               # back to Γ^n: the state is unchanged

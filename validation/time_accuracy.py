@@ -3,6 +3,7 @@
     python validation/time_accuracy.py mode      # (a) l = 2 mode of the unit sphere, ρ = 0 and ρ = 1
     python validation/time_accuracy.py paper     # (b) U_H(t) of the paper experiment, NSH and LH, maxh 0.3
     python validation/time_accuracy.py adaptive  # (c) adaptive BDF2 vs fixed-τ Euler on the paper experiment
+    python validation/time_accuracy.py fixed     # only the fixed-τ runs of (c), cached in runs/ (run it beside)
     python validation/time_accuracy.py all
 
 Each part prints a Markdown table and writes it (atomically) to ``validation/time_accuracy_<part>.md``. Fixed-τ
@@ -188,50 +189,123 @@ def part_paper(quick: bool, models=("nsh", "lh")) -> str:
 
 # ---------------------------------------------------------------------------------------------- (c) adaptive
 LEVELS = (17.0, 11.5, 10.0)
+CACHE = HERE.parent / "runs" / "time_accuracy_cache"
 
 
 def _answer(h: np.ndarray, times) -> np.ndarray:
-    """U_H at ``times`` and the crossing times t(17), t(11.5), t(10) (linear interpolation between steps)."""
-    U = np.interp(times, h[:, 0], h[:, 1])
-    tc = [crossing_time(h[:, 0], h[:, 1], lv) for lv in LEVELS]
-    return np.concatenate([U, [np.nan if x is None else x for x in tc]])
+    """U_H at ``times`` and the crossing times t(17), t(11.5), t(10), read off a cubic spline through the step
+    history (linear interpolation would add an O(τ²) error of its own where the adaptive steps are long)."""
+    from scipy.interpolate import CubicSpline
+    from scipy.optimize import brentq
+
+    t, u = h[:, 0], h[:, 1]
+    keep = np.concatenate([[True], np.diff(t) > 1e-14])
+    t, u = t[keep], u[keep]
+    sp = CubicSpline(t, u)
+    tc = []
+    for lv in LEVELS:
+        below = np.flatnonzero(u <= lv)
+        if not len(below):
+            tc.append(np.nan)
+            continue
+        n = below[0]
+        tc.append(float(t[0]) if n == 0 else brentq(lambda x: float(sp(x)) - lv, t[n - 1], t[n]))
+    return np.concatenate([sp(np.asarray(times)), tc])
 
 
-def part_adaptive(quick: bool, models=None) -> str:
-    maxh, T = 0.3, 1.0
+def cached_run(model: str, scheme: str, maxh: float, times, dt: float, **time_keys):
+    """A paper run, cached in runs/time_accuracy_cache/ (part (c) costs hours; delete the cache after changing the
+    code). Returns (history, wall s, accepted steps, rejected steps)."""
+    extra = "".join(f"_{k}{v:g}" if isinstance(v, float) else f"_{k}{v}" for k, v in sorted(time_keys.items()))
+    f = CACHE / f"{model}_{scheme}_h{maxh:g}_dt{dt:g}_T{max(times):g}{extra}.npz"
+    if f.exists():
+        d = np.load(f)
+        return d["h"], float(d["wall"]), int(d["steps"]), int(d["rejected"]) if "rejected" in d else 0
+    _, h, wall, steps, rej = paper_run(model, scheme, maxh, times, dt=dt, **time_keys)
+    CACHE.mkdir(parents=True, exist_ok=True)
+    tmp = f.with_suffix(".tmp.npz")
+    np.savez(tmp, h=h, wall=wall, steps=steps, rejected=rej)
+    tmp.replace(f)
+    return h, wall, steps, rej
+
+
+BDF2_TAUS = (1e-2, 5e-3, 2.5e-3)
+EULER_TAUS = (1e-2, 5e-3, 2.5e-3)
+TOLS = (1e-3, 3e-4)
+ADAPTIVE = {"adaptive": True, "dt_max": 0.05}
+
+
+def part_adaptive_runs(quick: bool, models=None, maxh: float = 0.2) -> str:
+    """Only the adaptive runs of part (c), into the cache."""
+    models = models or ("nsh", "nsh_asym", "be", "lh")
+    times = tuple(np.round(np.arange(0.1, 1.0 + 1e-9, 0.1), 10))
+    out = []
+    for model in models:
+        for tol in TOLS:
+            _, wall, steps, rej = cached_run(model, "bdf2", maxh, times, 1e-3, **ADAPTIVE, tol=tol)
+            out.append(f"{model} bdf2 tol={tol:g}: {steps} + {rej} steps, {wall:.0f} s")
+            print(out[-1], flush=True)
+    return "\n".join(out)
+
+
+def part_fixed(quick: bool, models=None, maxh: float = 0.2) -> str:
+    """Only the fixed-τ runs of part (c), into the cache (to run them beside other work; ``adaptive`` then reads
+    them)."""
+    models = models or ("nsh", "nsh_asym", "be", "lh")
+    times = tuple(np.round(np.arange(0.1, 1.0 + 1e-9, 0.1), 10))
+    out = []
+    for model in models:
+        for scheme, taus in (("bdf2", BDF2_TAUS), ("euler", EULER_TAUS)):
+            for tau in taus:
+                _, wall, steps, _ = cached_run(model, scheme, maxh, times, tau)
+                out.append(f"{model} {scheme} τ={tau:g}: {steps} steps, {wall:.0f} s")
+                print(out[-1], flush=True)
+    return "\n".join(out)
+
+
+def part_adaptive(quick: bool, models=None, maxh: float = 0.2) -> str:
+    T = 1.0
     times = tuple(np.round(np.arange(0.1, T + 1e-9, 0.1), 10))
-    lines = [f"## (c) adaptive BDF2 against fixed-τ Euler, paper experiment, maxh {maxh}, t ≤ {T:g}", "",
-             "The answer A = (U_H(0.1), …, U_H(1), t(17), t(11.5), t(10)); error = max relative deviation over "
-             "these 13 numbers from the scheme's own τ → 0 limit on this mesh: Richardson extrapolation of fixed-τ "
-             "runs, BDF2 (order 2) from τ = 2.5e-3 and 1.25e-3, Euler (order 1) from τ = 2.5e-3 and 1.25e-3. "
-             "First step of the adaptive runs: 1e-3, dt_max 0.05.", "",
-             "| model | scheme | tol / τ | steps (accepted + rejected) | wall s | error |", "|---|---|---|---|---|---|"]
+    lines = [f"## (c) adaptive BDF2 against fixed-τ Euler, paper experiment, maxh {maxh:g}, t ≤ {T:g}", "",
+             "The answer A = (U_H(0.1), …, U_H(1), t(17), t(11.5), t(10)), read off a cubic spline through each "
+             "run's step history. Reference: Richardson extrapolation (order 2) of fixed-τ BDF2 runs with τ = "
+             f"{BDF2_TAUS[-2]:g} and {BDF2_TAUS[-1]:g}; the observed order p of the three fixed-τ BDF2 runs is "
+             "stated per model. Error = max relative deviation over the 13 numbers. Euler is measured against the "
+             "same reference and against its own τ → 0 limit (Richardson, order 1, from its two smallest τ): the "
+             "two mesh motions (§15.1) have different τ → 0 limits on a fixed mesh, a space error that the second "
+             "column removes. First step of the adaptive runs: 1e-3, dt_max 0.05.", "",
+             "| model | scheme | tol / τ | steps (accepted + rejected) | wall s | error vs BDF2 reference | "
+             "error vs own limit |", "|---|---|---|---|---|---|---|"]
     models = models or (("nsh", "lh") if quick else ("nsh", "nsh_asym", "be", "lh"))
     for model in models:
-        a1 = _answer(paper_run(model, "bdf2", maxh, times, dt=2.5e-3)[1], times)
-        a2 = _answer(paper_run(model, "bdf2", maxh, times, dt=1.25e-3)[1], times)
-        ref = (4 * a2 - a1) / 3
-        for tol in (1e-3, 3e-4, 1e-4):
-            _, h, wall, steps, rej = paper_run(model, "bdf2", maxh, times, dt=1e-3, adaptive=True, tol=tol,
-                                               dt_max=0.05)
+        a = [_answer(cached_run(model, "bdf2", maxh, times, tau)[0], times) for tau in BDF2_TAUS]
+        ref = (4 * a[2] - a[1]) / 3
+        p = float(np.nanmedian(np.log2(np.abs(a[0] - a[1]) / np.abs(a[1] - a[2]))))
+        for tau, ai in zip(BDF2_TAUS, a):
+            h, wall, steps, _ = cached_run(model, "bdf2", maxh, times, tau)
+            err = float(np.nanmax(np.abs(ai - ref) / ref))
+            lines.append(f"| {model} | bdf2 fixed | {tau:g} | {steps} | {wall:.0f} | {fmt(err)} | |")
+        lines[-1] += f" observed order p = {p:.2f}"
+        for tol in TOLS:
+            h, wall, steps, rej = cached_run(model, "bdf2", maxh, times, 1e-3, **ADAPTIVE, tol=tol)
             err = float(np.nanmax(np.abs(_answer(h, times) - ref) / ref))
-            lines.append(f"| {model} | bdf2 adaptive | {tol:g} | {steps} + {rej} | {wall:.0f} | {fmt(err)} |")
+            lines.append(f"| {model} | bdf2 adaptive | {tol:g} | {steps} + {rej} | {wall:.0f} | {fmt(err)} | |")
             print(lines[-1], flush=True)
-        euler = {}
-        for tau in (1e-2, 5e-3, 2.5e-3, 1.25e-3):
-            _, h, wall, steps, _ = paper_run(model, "euler", maxh, times, dt=tau)
-            euler[tau] = (_answer(h, times), steps, wall)
-        ref_e = 2 * euler[1.25e-3][0] - euler[2.5e-3][0]
-        for tau, (a, steps, wall) in euler.items():
-            err = float(np.nanmax(np.abs(a - ref_e) / ref_e))
-            lines.append(f"| {model} | euler | {tau:g} | {steps} | {wall:.0f} | {fmt(err)} |")
+        euler = {tau: cached_run(model, "euler", maxh, times, tau) for tau in EULER_TAUS}
+        ans = {tau: _answer(v[0], times) for tau, v in euler.items()}
+        ref_e = 2 * ans[EULER_TAUS[-1]] - ans[EULER_TAUS[-2]]
+        for tau, (h, wall, steps, _) in euler.items():
+            e1 = float(np.nanmax(np.abs(ans[tau] - ref) / ref))
+            e2 = float(np.nanmax(np.abs(ans[tau] - ref_e) / ref_e))
+            lines.append(f"| {model} | euler fixed | {tau:g} | {steps} | {wall:.0f} | {fmt(e1)} | {fmt(e2)} |")
             print(lines[-1], flush=True)
         diff = float(np.nanmax(np.abs(ref_e - ref) / ref))
-        lines.append(f"| {model} | Euler limit − BDF2 limit (space error of the mesh motion) | | | | {fmt(diff)} |")
+        lines.append(f"| {model} | Euler limit − BDF2 limit (space error of the mesh motion) | | | | {fmt(diff)} | |")
     return "\n".join(lines)
 
 
-PARTS = {"mode": part_mode, "paper": part_paper, "adaptive": part_adaptive}
+PARTS = {"mode": part_mode, "paper": part_paper, "adaptive": part_adaptive, "fixed": part_fixed,
+         "adaptive_runs": part_adaptive_runs}
 
 
 def main(argv=None) -> int:
@@ -239,14 +313,18 @@ def main(argv=None) -> int:
     ap.add_argument("part", choices=[*PARTS, "all"])
     ap.add_argument("--quick", action="store_true", help="fewer τ values / models (a smoke run)")
     ap.add_argument("--models", help="comma-separated subset (paper, adaptive): nsh, nsh_asym, be, lh")
+    ap.add_argument("--maxh", type=float, default=0.2, help="mesh size of parts adaptive and fixed (default 0.2)")
     args = ap.parse_args(argv)
     for name in (PARTS if args.part == "all" else [args.part]):
         t0 = time.perf_counter()
         models = tuple(args.models.split(",")) if args.models else None
-        text = PARTS[name](args.quick, *([models] if models else [])) + \
+        kw = {"maxh": args.maxh} if name in ("adaptive", "fixed", "adaptive_runs") else {}
+        text = PARTS[name](args.quick, *([models] if models else []), **kw) + \
             f"\n\n(wall time of this part: {time.perf_counter() - t0:.0f} s)\n"
         suffix = f"_{'_'.join(models)}" if models else ""
-        if not args.quick:
+        if name == "adaptive" and args.maxh != 0.2:
+            suffix += f"_h{args.maxh:g}"
+        if not args.quick and name in ("mode", "paper", "adaptive"):
             atomic_write_text(HERE / f"time_accuracy_{name}{suffix}.md", text)
         print(text, flush=True)
     return 0

@@ -157,3 +157,24 @@ def test_reparametrize_keeps_the_shape_and_carries_the_fields():
     assert st.restart_history
     st.step()
     assert st.coef["omega"].Get() == 0.0 and not st.restart_history
+
+
+def test_adaptive_bdf2_estimates_v_from_the_fifth_step_on():
+    """With inertia (ρ = 1) the BDF2 estimate counts V, but only once the extrapolation no longer reaches V¹ (which
+    satisfies the constraint on Γ⁰, not Γ¹: a τ-independent jump that drove τ to dt_min when V counted from the
+    start): steps 2–4 estimate X·ν only, steps ≥ 5 X·ν and V; τ never falls to dt_min and the V part dominates
+    (the local error of V is the larger one for this second-order-in-time system)."""
+    cfg = lipidflow.parse_config({"surface": {"shape": "sphere", "maxh": 0.45,
+                                              "perturbation": [{"l": 2, "m": 0, "amplitude": 0.3}]},
+                                  "model": {"name": "nsh", "rho": 1.0},
+                                  "time": {"t_end": 0.1, "scheme": "bdf2", "adaptive": True, "tol": 1e-4,
+                                           "dt": 1e-3, "dt_min": 1e-5, "dt_max": 0.2}})
+    sim = lipidflow.build_simulation(cfg)
+    parts = []
+    sim.add_callback(lambda s: parts.append(dict(s.stepper.estimator.parts)))
+    sim.run()
+    assert len(parts) >= 8, len(parts)
+    assert [sorted(p) for p in parts[1:4]] == [["X"]] * 3, parts[:5]
+    assert all(sorted(p) == ["V", "X"] for p in parts[4:]), parts[4:]
+    assert all(p["V"] > p["X"] for p in parts[4:]), parts[4:]
+    assert sim.summary_items().get("dt_min_accepts", 0) == 0

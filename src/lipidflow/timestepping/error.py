@@ -8,14 +8,16 @@ extrapolation q̂ of degree k through q^n, …, q^{n−k} (free: no extra solve)
                                                             τ/(τ + α₀(τ + τ₁ + τ₂))   (k = 2),
 
 τ₁ = τ_{n−1}, τ₂ = τ_{n−2}, α₀ = (1 + 2ω)/(1 + ω). The quantities are the position X (its normal component: the
-tangential node motion is a parametrisation) and the extra fields φ (β). Not V: its constrained part jumps after a
-(re)start by an amount independent of the step (the first step's V satisfies Div_C V = r_A on Γ⁰, not on Γ¹;
-measured on the paper experiment: the V estimate of step 2 was 2.1e-3 / 1.5e-3 / 1.5e-3 at τ = 1e-3 / 1e-5 / 1e-7,
-which drove τ to dt_min), and X·ν, which integrates V·ν, keeps the dynamics controlled. With the Euler scheme only
-X·ν: BGN's tangential node motion is not smooth in time (§15.1), so the nodal histories of φ are not either (with V
-and β in the estimate, tol 1e-4 on the inertial l = 2 mode rejected 858 of 1982 steps). The error of a step is
+tangential node motion is a parametrisation), the extra fields φ (β) and, for BDF2 with ρ > 0, the velocity V, but
+only once the extrapolation uses no level older than V² (from the 5th step after a (re)start on): V¹ satisfies the
+constraint Div_C V = r_A on Γ⁰, not on Γ¹, so the V history jumps in its first step by an amount independent of τ
+(measured on the paper experiment: the V estimate of step 2 was 2.1e-3 / 1.5e-3 / 1.5e-3 at τ = 1e-3 / 1e-5 / 1e-7,
+which drove τ to dt_min when V counted from the start). Without V the estimate is too lax for inertial runs (NSH,
+maxh 0.3, t ≤ 1: tol 1e-4 gave a 3.1 % error; validation/time_accuracy_adaptive*.md). With the Euler scheme only
+X·ν: BGN's tangential node motion is not smooth in time (§15.1), so the nodal histories of V and φ are not either
+(with V and β in the estimate, tol 1e-4 on the inertial l = 2 mode rejected 858 of 1982 steps). The error of a step is
 
-    err = max_q ‖LTE_q‖_{L²(Γ^{n+1})} / (√A · s_q),   s_X = R₀,  s_φ = RMS(φ^{n+1}) + 10⁻³,
+    err = max_q ‖LTE_q‖_{L²(Γ^{n+1})} / (√A · s_q),   s_X = R₀,  s_V = RMS(V^{n+1}) + R₀,  s_φ = RMS(φ^{n+1}) + 10⁻³,
 
 R₀ = √(A₀/4π): a relative RMS error per step (the controller compares it with ``time.tol``).
 """
@@ -57,6 +59,9 @@ def milne_factor(order: int, taus: list[float]) -> float:
     return tau / (tau + a0 * (tau + tau1 + tau2))
 
 
+V_START = 2    # the oldest level V may be extrapolated from: V¹ is off the constraint of Γ¹ (module docstring)
+
+
 class LocalErrorEstimator:
     """Keeps q^n, …, q^{n−k} (and the step sizes) of X, V (ρ > 0) and the extra fields, and after each step
     estimates its local error (the module docstring). ``begin()`` before the step, ``finish(τ)`` after it
@@ -67,21 +72,22 @@ class LocalErrorEstimator:
         st, s = stepper.state, stepper.surface
         self.surface = s
         self.current = {"X": s.displacement}
-        # V is not estimated: its constrained part jumps after a (re)start, independently of τ (the first step's
-        # V satisfies Div_C V = r_A on Γ^0, not on Γ^1). Known weakness: without V the estimate is too lax for
-        # inertial runs (validation/time_accuracy_adaptive_partial.md); V should count once its history is clean
         if nodal_fields:    # False for BGN meshes: their tangential node motion makes nodal histories rough
+            if stepper.model.rho > 0:
+                self.current["V"] = st.V     # counted only from V² on (V_START; module docstring)
             self.current.update(st.fields)
         self.levels = {name: [ngs.GridFunction(gf.space) for _ in range(self.order + 1)]
                        for name, gf in self.current.items()}    # [q^n, q^{n−1}, …, q^{n−k}]
         self.taus: list[float] = []                            # [τ_{n−1}, τ_{n−2}, …] of the stored levels
         self.filled = 0
+        self.done = 0                                          # steps finished since the (re)start
         self.diff = {name: ngs.GridFunction(gf.space) for name, gf in self.current.items()}
         self.last: float | None = None
+        self.parts: dict[str, float] = {}                      # err per quantity of the last step
 
     def reset(self) -> None:
         """No history (at the initial state)."""
-        self.taus, self.filled, self.last = [], 0, None
+        self.taus, self.filled, self.done, self.last = [], 0, 0, None
 
     def begin(self) -> None:
         """Store q^n as level 0 (shifting the older ones), before the step."""
@@ -107,7 +113,10 @@ class LocalErrorEstimator:
             R0 = math.sqrt(self.stepper.state.A0 / (4 * math.pi))
             nu = s.normal
             err = 0.0
+            self.parts = {}
             for name, gf in self.current.items():
+                if name == "V" and self.done - k < V_START:
+                    continue
                 dv = self.diff[name].vec
                 dv.data = gf.vec
                 for w, lv in zip(wts, self.levels[name]):
@@ -120,8 +129,10 @@ class LocalErrorEstimator:
                     num = s.integrate(ngs.InnerProduct(diff, diff), quadrature.DIAGNOSTIC)
                     rms = math.sqrt(max(s.integrate(ngs.InnerProduct(gf, gf), quadrature.DIAGNOSTIC), 0.0) / area)
                     scale = rms + (R0 if name == "V" else 1e-3)
-                err = max(err, fac * math.sqrt(max(num, 0.0) / area) / scale)
+                self.parts[name] = fac * math.sqrt(max(num, 0.0) / area) / scale
+                err = max(err, self.parts[name])
         self.taus = [tau, *self.taus][: self.order]
+        self.done += 1
         self.last = err
         return err
 
@@ -131,6 +142,7 @@ class LocalErrorEstimator:
                for i, gf in enumerate(lv)}
         out["err_scalars"] = np.array([float(self.filled), *self.taus, *([0.0] * (self.order - len(self.taus)))])
         out["err_ntaus"] = np.array([len(self.taus)])
+        out["err_done"] = np.array([self.done])
         return out
 
     def load(self, arrays: dict) -> None:
@@ -140,3 +152,5 @@ class LocalErrorEstimator:
         sc = arrays["err_scalars"]
         self.filled = int(sc[0])
         self.taus = [float(x) for x in sc[1:1 + int(arrays["err_ntaus"][0])]]
+        # checkpoints from before err_done: the history is then at least order + 1 steps old
+        self.done = int(arrays["err_done"][0]) if "err_done" in arrays else self.filled + V_START

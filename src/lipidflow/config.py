@@ -117,7 +117,7 @@ class InitialConfig(_Strict):
 
 class TimeConfig(_Strict):
     """``[time]``: step τ up to t_end (or max_steps); scheme = "euler" (the paper's backward-Euler ALE step with
-    Lie splitting, BGN mesh motion) or "bdf2" (variable-step BDF2, normal mesh motion; docs/numerics.md §15).
+    Lie splitting, BGN mesh motion) or "bdf2" (variable-step BDF2, area-preserving mesh motion; docs/numerics.md §15).
     adaptive = true controls τ by the estimated local error: tol is the relative RMS error allowed per step, dt
     the first step, dt_min/dt_max the bounds. on_failure = "halve_dt" retries a failed step with τ/2 (at most
     max_halvings times in a run) and keeps the smaller τ."""
@@ -127,7 +127,7 @@ class TimeConfig(_Strict):
     max_steps: Annotated[int, Field(ge=0)] | None = None
     scheme: Literal["euler", "bdf2"] = "euler"
     adaptive: bool = False
-    tol: Annotated[float, Field(gt=0, lt=1)] = 1e-4
+    tol: Annotated[float, Field(gt=0, lt=1)] = 1e-3
     dt_min: Annotated[float, Field(gt=0, le=1.0)] = 1e-7
     dt_max: Annotated[float, Field(gt=0, le=1.0)] = 0.1
     on_failure: Literal["stop", "halve_dt"] = "stop"

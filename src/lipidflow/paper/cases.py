@@ -54,10 +54,9 @@ class Preset:
     time: dict = field(default_factory=dict)
 
 
-#: The time stepping of the presets. Measured on NSH, maxh 0.3, t ≤ 1 (validation/time_accuracy_adaptive_partial.md):
-#: with the current estimate (X·ν and β, no V) tol 1e-4 gives 3.1 % on U_H(t) and the crossing times in 75 steps;
-#: the earlier estimate with V gave 0.25 % at tol 3e-4 (321 steps) but collapsed τ on BE/LH (docs §15.3)
-ADAPTIVE_BDF2 = {"scheme": "bdf2", "adaptive": True, "tol": 1e-4, "dt_max": 0.05}
+#: The time stepping of the presets, chosen from validation/time_accuracy_adaptive.md (maxh 0.2, t ≤ 1, NSH): tol 1e-3
+#: puts U_H(0.1 … 1) within 0.7 % and t(17), t(11.5), t(10) within 0.12 % of the τ → 0 limit; tol 3e-4 within 0.2 %
+ADAPTIVE_BDF2 = {"scheme": "bdf2", "adaptive": True, "tol": 1e-3, "dt_max": 0.05}
 
 
 PRESETS: dict[str, Preset] = {
@@ -67,7 +66,8 @@ PRESETS: dict[str, Preset] = {
                    description="maxh 0.3, adaptive BDF2 (about 4.5k DOFs; about 4 min on 2 cores)",
                    time=ADAPTIVE_BDF2),
     "paper": Preset(0.1, 1e-3, {r.name: 10.0 for r in RESULTS_RUNS}, vtk_every=20,
-                    description="maxh 0.1, adaptive BDF2, t_end 10 (about 40k DOFs)", time=ADAPTIVE_BDF2),
+                    description="maxh 0.1, adaptive BDF2, t_end 10 (about 40k DOFs)",
+                    time={**ADAPTIVE_BDF2, "tol": 3e-4}),
     # the paper's own time stepping (backward Euler, constant τ), at the demo resolution
     "demo-euler": Preset(0.3, 1e-2, {r.name: 3.0 for r in RESULTS_RUNS}, vtk_every=50,
                          description="maxh 0.3, Euler dt 1e-2 (the paper's scheme)"),

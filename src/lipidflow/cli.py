@@ -114,7 +114,8 @@ FigForceOpt = Annotated[bool, typer.Option("--force", help="overwrite existing f
 
 @figure_app.command("results")
 def figure_results_cmd(
-        preset: Annotated[str, typer.Option(help="demo (maxh 0.3, adaptive BDF2) | paper (maxh 0.1, adaptive BDF2, "
+        preset: Annotated[str, typer.Option(help="demo (maxh 0.3, adaptive BDF2) | accurate (maxh 0.17: crossing "
+                                                 "times within 1 % of converged) | paper (maxh 0.1, adaptive BDF2, "
                                                  "t_end 10: hours) | demo-euler (maxh 0.3, the paper's Euler, "
                                                  "dt 1e-2)")] = "demo",
         out: Annotated[Optional[Path], typer.Option(help="folder of the four runs and the figure "

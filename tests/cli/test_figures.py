@@ -161,6 +161,8 @@ def test_results_configs_are_the_papers():
     demo = paper.results_configs("demo", overrides=["model.immobility=material"])
     assert all(c.surface.maxh == 0.3 and c.time.adaptive and c.model.immobility == "material"
                for c in demo.values())
+    accurate = paper.results_configs("accurate")
+    assert all(c.surface.maxh == 0.17 and c.time.adaptive and c.time.tol == 1e-3 for c in accurate.values())
     euler = paper.results_configs("demo-euler")
     assert all(c.time.scheme == "euler" and not c.time.adaptive and c.time.dt == 1e-2 for c in euler.values())
 

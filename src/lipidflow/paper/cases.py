@@ -65,6 +65,11 @@ PRESETS: dict[str, Preset] = {
     "demo": Preset(0.3, 1e-3, {r.name: 3.0 for r in RESULTS_RUNS}, vtk_every=10,
                    description="maxh 0.3, adaptive BDF2 (about 4.5k DOFs; about 4 min on 2 cores)",
                    time=ADAPTIVE_BDF2),
+    # the coarsest mesh whose times to U_H = 17, 11.5, 10 are within 1 % of the h, τ → 0 limit
+    # (validation/time_accuracy_space.md: maxh 0.2 is 0.8–1.4 % off, 0.15 is 0.3–0.5 % off)
+    "accurate": Preset(0.17, 1e-3, {r.name: 3.0 for r in RESULTS_RUNS}, vtk_every=10,
+                       description="maxh 0.17, adaptive BDF2: crossing times within 1 % of converged",
+                       time=ADAPTIVE_BDF2),
     "paper": Preset(0.1, 1e-3, {r.name: 10.0 for r in RESULTS_RUNS}, vtk_every=20,
                     description="maxh 0.1, adaptive BDF2, t_end 10 (about 40k DOFs)",
                     time={**ADAPTIVE_BDF2, "tol": 3e-4}),
@@ -75,7 +80,7 @@ PRESETS: dict[str, Preset] = {
     "tiny": Preset(0.45, 1e-2, {r.name: 0.05 for r in RESULTS_RUNS}, vtk_every=0, description="test only",
                    time={**ADAPTIVE_BDF2, "dt_max": 0.02}),
 }
-PUBLIC_PRESETS = ("demo", "paper", "demo-euler")
+PUBLIC_PRESETS = ("demo", "accurate", "paper", "demo-euler")
 
 
 def results_configs(preset: str = "demo", *, maxh: float | None = None, dt: float | None = None,

@@ -280,20 +280,31 @@ def part_adaptive(quick: bool, models=None, maxh: float = 0.2) -> str:
     for model in models:
         a = [_answer(cached_run(model, "bdf2", maxh, times, tau)[0], times) for tau in BDF2_TAUS]
         ref = (4 * a[2] - a[1]) / 3
-        p = float(np.nanmedian(np.log2(np.abs(a[0] - a[1]) / np.abs(a[1] - a[2]))))
+        p = float(np.log2(np.nanmax(np.abs(a[0] - a[1]) / ref) / np.nanmax(np.abs(a[1] - a[2]) / ref)))
         for tau, ai in zip(BDF2_TAUS, a):
             h, wall, steps, _ = cached_run(model, "bdf2", maxh, times, tau)
             err = float(np.nanmax(np.abs(ai - ref) / ref))
             lines.append(f"| {model} | bdf2 fixed | {tau:g} | {steps} | {wall:.0f} | {fmt(err)} | |")
-        lines[-1] += f" observed order p = {p:.2f}"
+        lines.append(f"| {model} | observed order of the fixed BDF2 runs (max-norm of successive differences) | | | | "
+                     f"p = {p:.2f} | |")
+        # the Euler runs in the cache (the smallest τ of LH/BE was left out of the committed table for time);
+        # at least the two largest
+        taus_e = [t for t in EULER_TAUS if (CACHE / f"{model}_euler_h{maxh:g}_dt{t:g}_T{T:g}.npz").exists()]
+        taus_e = sorted(set(taus_e) | set(EULER_TAUS[:2]), reverse=True)
+        euler = {tau: cached_run(model, "euler", maxh, times, tau) for tau in taus_e}
+        ans = {tau: _answer(v[0], times) for tau, v in euler.items()}
+        ref_e = 2 * ans[taus_e[-1]] - ans[taus_e[-2]]
+        tmin = taus_e[-1]
+        e_min = (float(np.nanmax(np.abs(ans[tmin] - ref) / ref)), float(np.nanmax(np.abs(ans[tmin] - ref_e) / ref_e)))
         for tol in TOLS:
             h, wall, steps, rej = cached_run(model, "bdf2", maxh, times, 1e-3, **ADAPTIVE, tol=tol)
             err = float(np.nanmax(np.abs(_answer(h, times) - ref) / ref))
-            lines.append(f"| {model} | bdf2 adaptive | {tol:g} | {steps} + {rej} | {wall:.0f} | {fmt(err)} | |")
+            # fixed-τ Euler of the same error, extrapolated at order 1 from its smallest τ
+            eq = [T / tmin * e / err for e in e_min]
+            lines.append(f"| {model} | bdf2 adaptive | {tol:g} | {steps} + {rej} | {wall:.0f} | {fmt(err)} | "
+                         f"Euler of the same error: ≈ {eq[0]:.0f} / {eq[1]:.0f} steps (BDF2 reference / own limit), "
+                         f"{eq[0] / (steps + rej):.0f}× / {eq[1] / (steps + rej):.0f}× |")
             print(lines[-1], flush=True)
-        euler = {tau: cached_run(model, "euler", maxh, times, tau) for tau in EULER_TAUS}
-        ans = {tau: _answer(v[0], times) for tau, v in euler.items()}
-        ref_e = 2 * ans[EULER_TAUS[-1]] - ans[EULER_TAUS[-2]]
         for tau, (h, wall, steps, _) in euler.items():
             e1 = float(np.nanmax(np.abs(ans[tau] - ref) / ref))
             e2 = float(np.nanmax(np.abs(ans[tau] - ref_e) / ref_e))
@@ -304,8 +315,65 @@ def part_adaptive(quick: bool, models=None, maxh: float = 0.2) -> str:
     return "\n".join(lines)
 
 
+SPACE_MAXH = (0.3, 0.2, 0.15)
+SPACE_TAUS = (5e-3, 2.5e-3)
+
+
+def _space_run(model: str, h: float, tau: float, T: float):
+    """A fixed-τ BDF2 run to T; a cached longer run of part (c) is the same trajectory and is reused."""
+    longer = CACHE / f"{model}_bdf2_h{h:g}_dt{tau:g}_T1.npz"
+    if longer.exists():
+        d = np.load(longer)
+        return d["h"], float(d["wall"]) * T, int(d["steps"])
+    r = cached_run(model, "bdf2", h, (T,), tau)
+    return r[0], r[1], r[2]
+
+
+def part_space(quick: bool, models=None, T: float = 0.4) -> str:
+    """Space convergence of the crossing times (what resolution Fig. results needs for 1 %): fixed-τ BDF2 at
+    τ = 5e-3 and 2.5e-3, Richardson-extrapolated in τ (order 2), at maxh 0.3, 0.2, 0.15; the h → 0 limit by
+    Richardson extrapolation with the observed order of the three."""
+    models = models or ("nsh", "nsh_asym", "be", "lh")
+    lines = [f"## (d) space convergence of t(17), t(11.5), t(10): BDF2, τ → 0 from τ = {SPACE_TAUS}, maxh {SPACE_MAXH}",
+             "", "Crossing times read off a cubic spline through the step history of fixed-τ BDF2 runs at τ = 5e-3 and "
+             "2.5e-3, extrapolated to τ → 0 (order 2; the largest τ correction is given: at τ = 5e-3 alone LH t(17) "
+             "carries a 1.3 % time error). p: observed order in h (maxh ratios 1.5 and 1.333, solved for p); "
+             "'limit': Richardson extrapolation from the two finest with p clipped to [1, 4], p = 2 where the two "
+             "differences change sign. The meshes are unstructured (netgen), so maxh is not a clean refinement "
+             "parameter: the limits are uncertain by about the last difference. The deviation column is relative "
+             "to the limit. Wall time of the τ = 2.5e-3 run (T = 0.4), with other jobs on the 2 cores.", "",
+             "| model | maxh | wall s | t(17) | t(11.5) | t(10) | τ correction | max deviation from limit |",
+             "|---|---|---|---|---|---|---|---|"]
+    from scipy.optimize import brentq
+    for model in models:
+        tc, walls, corr = {}, {}, {}
+        for h in SPACE_MAXH:
+            a5, a25 = (_answer(_space_run(model, h, tau, T)[0], (T,))[1:] for tau in SPACE_TAUS)
+            tc[h] = a25 + (a25 - a5) / 3
+            corr[h] = float(np.nanmax(np.abs(tc[h] - a5) / tc[h]))
+            walls[h] = _space_run(model, h, SPACE_TAUS[1], T)[1]
+        h1, h2, h3 = SPACE_MAXH
+        limit = []
+        for i in range(3):
+            e1, e2 = tc[h1][i] - tc[h2][i], tc[h2][i] - tc[h3][i]
+            try:
+                q = brentq(lambda q: e1 / e2 - (h1**q - h2**q) / (h2**q - h3**q), 0.2, 8.0)
+            except ValueError:
+                q = 2.0
+            q = min(max(q, 1.0), 4.0)
+            limit.append(tc[h3][i] + (tc[h3][i] - tc[h2][i]) / ((h2 / h3) ** q - 1))
+        limit = np.array(limit)
+        for h in SPACE_MAXH:
+            dev = float(np.nanmax(np.abs(tc[h] - limit) / limit))
+            cells = [model, f"{h:g}", f"{walls[h]:.0f}", *[f"{x:.4f}" for x in tc[h]], fmt(corr[h]), fmt(dev)]
+            lines.append("| " + " | ".join(cells) + " |")
+            print(lines[-1], flush=True)
+        lines.append("| " + " | ".join([model, "limit", "", *[f"{x:.4f}" for x in limit], "", ""]) + " |")
+    return "\n".join(lines)
+
+
 PARTS = {"mode": part_mode, "paper": part_paper, "adaptive": part_adaptive, "fixed": part_fixed,
-         "adaptive_runs": part_adaptive_runs}
+         "adaptive_runs": part_adaptive_runs, "space": part_space}
 
 
 def main(argv=None) -> int:
@@ -324,7 +392,7 @@ def main(argv=None) -> int:
         suffix = f"_{'_'.join(models)}" if models else ""
         if name == "adaptive" and args.maxh != 0.2:
             suffix += f"_h{args.maxh:g}"
-        if not args.quick and name in ("mode", "paper", "adaptive"):
+        if not args.quick and name in ("mode", "paper", "adaptive", "space"):
             atomic_write_text(HERE / f"time_accuracy_{name}{suffix}.md", text)
         print(text, flush=True)
     return 0

@@ -54,8 +54,9 @@ class Preset:
     time: dict = field(default_factory=dict)
 
 
-#: The time stepping of the presets, chosen from validation/time_accuracy_adaptive.md (maxh 0.2, t ≤ 1, NSH): tol 1e-3
-#: puts U_H(0.1 … 1) within 0.7 % and t(17), t(11.5), t(10) within 0.12 % of the τ → 0 limit; tol 3e-4 within 0.2 %
+#: The time stepping of the presets, chosen from validation/time_accuracy_adaptive.md (maxh 0.2, t ≤ 1): tol 1e-3
+#: puts U_H(0.1 … 1) within 0.35–0.73 % and t(17), t(11.5), t(10) within 0.12–0.29 % of the τ → 0 limit (the four
+#: models); tol 3e-4 all within 0.18 %
 ADAPTIVE_BDF2 = {"scheme": "bdf2", "adaptive": True, "tol": 1e-3, "dt_max": 0.05}
 
 
@@ -63,10 +64,10 @@ PRESETS: dict[str, Preset] = {
     # at maxh 0.3 all four are within 0.5 % of their equilibrium U_H by t = 2 (BE, LH overshoot to ~5.2 and
     # come back by t ~ 1.5); t_end = 3 leaves a margin
     "demo": Preset(0.3, 1e-3, {r.name: 3.0 for r in RESULTS_RUNS}, vtk_every=10,
-                   description="maxh 0.3, adaptive BDF2 (about 4.5k DOFs; about 4 min on 2 cores)",
+                   description="maxh 0.3, adaptive BDF2 (about 4.5k DOFs; a few minutes on 2 cores)",
                    time=ADAPTIVE_BDF2),
     # the coarsest mesh whose times to U_H = 17, 11.5, 10 are within 1 % of the h, τ → 0 limit
-    # (validation/time_accuracy_space.md: maxh 0.2 is 0.8–1.4 % off, 0.15 is 0.3–0.5 % off)
+    # (validation/time_accuracy_space.md: maxh 0.2 is 0.9–1.5 % off, 0.15 0.3–0.7 %; this preset measured 0.4–1.1 %)
     "accurate": Preset(0.17, 1e-3, {r.name: 3.0 for r in RESULTS_RUNS}, vtk_every=10,
                        description="maxh 0.17, adaptive BDF2: crossing times within 1 % of converged",
                        time=ADAPTIVE_BDF2),

@@ -16,7 +16,8 @@ which drove τ to dt_min when V counted from the start). Without V the estimate 
 maxh 0.3, t ≤ 1: tol 1e-4 gave a 3.1 % error; docs/numerics.md §15.3). The area feedback's drift/τ term
 gives the V estimate a part that does not shrink with τ; AdaptiveDt accepts a retry whose estimate stalls.
 With the Euler scheme only X·ν: BGN's tangential node motion is not smooth in time (§15.1), so the nodal
-histories of V and φ are not either (with V and β in the estimate, tol 1e-4 on the inertial l = 2 mode rejected 858 of 1982 steps). The error of a step is
+histories of V and φ are not either (with V and β in the estimate, tol 1e-4 on the inertial l = 2 mode rejected
+858 of 1982 steps). The error of a step is
 
     err = max_q ‖LTE_q‖_{L²(Γ^{n+1})} / (√A · s_q),   s_X = R₀,  s_V = RMS(V^{n+1}) + R₀,  s_φ = RMS(φ^{n+1}) + 10⁻³,
 

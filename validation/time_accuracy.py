@@ -287,8 +287,7 @@ def part_adaptive(quick: bool, models=None, maxh: float = 0.2) -> str:
             lines.append(f"| {model} | bdf2 fixed | {tau:g} | {steps} | {wall:.0f} | {fmt(err)} | |")
         lines.append(f"| {model} | observed order of the fixed BDF2 runs (max-norm of successive differences) | | | | "
                      f"p = {p:.2f} | |")
-        # the Euler runs in the cache (the smallest τ of LH/BE was left out of the committed table for time);
-        # at least the two largest
+        # the Euler runs in the cache, at least the two largest τ (the smallest costs most)
         taus_e = [t for t in EULER_TAUS if (CACHE / f"{model}_euler_h{maxh:g}_dt{t:g}_T{T:g}.npz").exists()]
         taus_e = sorted(set(taus_e) | set(EULER_TAUS[:2]), reverse=True)
         euler = {tau: cached_run(model, "euler", maxh, times, tau) for tau in taus_e}

@@ -81,7 +81,6 @@ class LocalErrorEstimator:
         self.levels = {name: [ngs.GridFunction(gf.space) for _ in range(self.order + 1)]
                        for name, gf in self.current.items()}    # [q^n, q^{n−1}, …, q^{n−k}]
         self.taus: list[float] = []                            # [τ_{n−1}, τ_{n−2}, …] of the stored levels
-        self.filled = 0
         self.done = 0                                          # steps finished since the (re)start
         self.diff = {name: ngs.GridFunction(gf.space) for name, gf in self.current.items()}
         self.last: float | None = None
@@ -89,7 +88,7 @@ class LocalErrorEstimator:
 
     def reset(self) -> None:
         """No history (at the initial state)."""
-        self.taus, self.filled, self.done, self.last = [], 0, 0, None
+        self.taus, self.done, self.last = [], 0, None
 
     def begin(self) -> None:
         """Store q^n as level 0 (shifting the older ones), before the step."""
@@ -98,15 +97,15 @@ class LocalErrorEstimator:
             for i in range(len(lv) - 1, 0, -1):
                 lv[i].vec.data = lv[i - 1].vec
             lv[0].vec.data = gf.vec
-        self.filled = min(self.filled + 1, self.order + 1)
 
     def finish(self, tau: float) -> float | None:
         """err of the step just taken (size τ), then the step sizes shift."""
         k = self.order
         err = None
-        if self.filled >= k + 1 or (k > 1 and self.filled == k):
+        filled = min(self.done + 1, k + 1)                     # levels stored: q^n, …, q^{n−filled+1}
+        if filled >= k + 1 or (k > 1 and filled == k):
             # one level short (the second BDF2 step): the order-(k−1) estimate, conservative
-            k = min(k, self.filled - 1) if self.filled <= k else k
+            k = min(k, filled - 1) if filled <= k else k
             taus = [tau, *self.taus[:k]]
             wts = extrapolation_weights(taus)
             fac = milne_factor(k, taus)
@@ -142,7 +141,8 @@ class LocalErrorEstimator:
     def arrays(self) -> dict:
         out = {f"err_{name}_{i}": np.array(gf.vec.FV().NumPy()) for name, lv in self.levels.items()
                for i, gf in enumerate(lv)}
-        out["err_scalars"] = np.array([float(self.filled), *self.taus, *([0.0] * (self.order - len(self.taus)))])
+        filled = min(self.done, self.order + 1)                # levels after the step (kept for the format)
+        out["err_scalars"] = np.array([float(filled), *self.taus, *([0.0] * (self.order - len(self.taus)))])
         out["err_ntaus"] = np.array([len(self.taus)])
         out["err_done"] = np.array([self.done])
         return out
@@ -152,7 +152,6 @@ class LocalErrorEstimator:
             for i, gf in enumerate(lv):
                 gf.vec.FV().NumPy()[:] = arrays[f"err_{name}_{i}"]
         sc = arrays["err_scalars"]
-        self.filled = int(sc[0])
         self.taus = [float(x) for x in sc[1:1 + int(arrays["err_ntaus"][0])]]
-        # checkpoints from before err_done: the history is then at least order + 1 steps old
-        self.done = int(arrays["err_done"][0]) if "err_done" in arrays else self.filled + V_START
+        # checkpoints from before err_done: count the stored levels, and V as clean (at least order + 1 steps old)
+        self.done = int(arrays["err_done"][0]) if "err_done" in arrays else int(sc[0]) + V_START

@@ -36,7 +36,7 @@ def main(folder: str) -> int:
         with f.open() as fh:
             rows = list(csv.DictReader(fh))
         h = np.array([[float(r["t"]), float(r["U_H"])] for r in rows])
-        tc = _answer(h, (0.1,))[1:]
+        tc = _answer(h, ())
         dev = np.abs(tc - lim[model]) / lim[model]
         worst = max(worst, float(dev.max()))
         print(f"| {run} | {len(rows) - 1} | " + " | ".join(f"{x:.4f}" for x in tc) + " | " +

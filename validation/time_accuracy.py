@@ -213,11 +213,15 @@ def _answer(h: np.ndarray, times) -> np.ndarray:
     return np.concatenate([sp(np.asarray(times)), tc])
 
 
+def _cache_file(model: str, scheme: str, maxh: float, dt: float, T: float, **time_keys) -> Path:
+    extra = "".join(f"_{k}{v:g}" if isinstance(v, float) else f"_{k}{v}" for k, v in sorted(time_keys.items()))
+    return CACHE / f"{model}_{scheme}_h{maxh:g}_dt{dt:g}_T{T:g}{extra}.npz"
+
+
 def cached_run(model: str, scheme: str, maxh: float, times, dt: float, **time_keys):
     """A paper run, cached in runs/time_accuracy_cache/ (part (c) costs hours; delete the cache after changing the
     code). Returns (history, wall s, accepted steps, rejected steps)."""
-    extra = "".join(f"_{k}{v:g}" if isinstance(v, float) else f"_{k}{v}" for k, v in sorted(time_keys.items()))
-    f = CACHE / f"{model}_{scheme}_h{maxh:g}_dt{dt:g}_T{max(times):g}{extra}.npz"
+    f = _cache_file(model, scheme, maxh, dt, max(times), **time_keys)
     if f.exists():
         d = np.load(f)
         return d["h"], float(d["wall"]), int(d["steps"]), int(d["rejected"]) if "rejected" in d else 0
@@ -233,12 +237,13 @@ BDF2_TAUS = (1e-2, 5e-3, 2.5e-3)
 EULER_TAUS = (1e-2, 5e-3, 2.5e-3)
 TOLS = (1e-3, 3e-4)
 ADAPTIVE = {"adaptive": True, "dt_max": 0.05}
+C_TIMES = tuple(np.round(np.arange(0.1, 1.0 + 1e-9, 0.1), 10))     # part (c): U_H at t = 0.1, …, 1
 
 
 def part_adaptive_runs(quick: bool, models=None, maxh: float = 0.2) -> str:
     """Only the adaptive runs of part (c), into the cache."""
     models = models or ("nsh", "nsh_asym", "be", "lh")
-    times = tuple(np.round(np.arange(0.1, 1.0 + 1e-9, 0.1), 10))
+    times = C_TIMES
     out = []
     for model in models:
         for tol in TOLS:
@@ -252,7 +257,7 @@ def part_fixed(quick: bool, models=None, maxh: float = 0.2) -> str:
     """Only the fixed-τ runs of part (c), into the cache (to run them beside other work; ``adaptive`` then reads
     them)."""
     models = models or ("nsh", "nsh_asym", "be", "lh")
-    times = tuple(np.round(np.arange(0.1, 1.0 + 1e-9, 0.1), 10))
+    times = C_TIMES
     out = []
     for model in models:
         for scheme, taus in (("bdf2", BDF2_TAUS), ("euler", EULER_TAUS)):
@@ -264,8 +269,8 @@ def part_fixed(quick: bool, models=None, maxh: float = 0.2) -> str:
 
 
 def part_adaptive(quick: bool, models=None, maxh: float = 0.2) -> str:
-    T = 1.0
-    times = tuple(np.round(np.arange(0.1, T + 1e-9, 0.1), 10))
+    times = C_TIMES
+    T = max(times)
     lines = [f"## (c) adaptive BDF2 against fixed-τ Euler, paper experiment, maxh {maxh:g}, t ≤ {T:g}", "",
              "The answer A = (U_H(0.1), …, U_H(1), t(17), t(11.5), t(10)), read off a cubic spline through each "
              "run's step history. Reference: Richardson extrapolation (order 2) of fixed-τ BDF2 runs with τ = "
@@ -288,7 +293,7 @@ def part_adaptive(quick: bool, models=None, maxh: float = 0.2) -> str:
         lines.append(f"| {model} | observed order of the fixed BDF2 runs (max-norm of successive differences) | | | | "
                      f"p = {p:.2f} | |")
         # the Euler runs in the cache, at least the two largest τ (the smallest costs most)
-        taus_e = [t for t in EULER_TAUS if (CACHE / f"{model}_euler_h{maxh:g}_dt{t:g}_T{T:g}.npz").exists()]
+        taus_e = [t for t in EULER_TAUS if _cache_file(model, "euler", maxh, t, T).exists()]
         taus_e = sorted(set(taus_e) | set(EULER_TAUS[:2]), reverse=True)
         euler = {tau: cached_run(model, "euler", maxh, times, tau) for tau in taus_e}
         ans = {tau: _answer(v[0], times) for tau, v in euler.items()}
@@ -320,7 +325,7 @@ SPACE_TAUS = (5e-3, 2.5e-3)
 
 def _space_run(model: str, h: float, tau: float, T: float):
     """A fixed-τ BDF2 run to T; a cached longer run of part (c) is the same trajectory and is reused."""
-    longer = CACHE / f"{model}_bdf2_h{h:g}_dt{tau:g}_T1.npz"
+    longer = _cache_file(model, "bdf2", h, tau, max(C_TIMES))
     if longer.exists():
         d = np.load(longer)
         return d["h"], float(d["wall"]) * T, int(d["steps"])
@@ -347,7 +352,7 @@ def part_space(quick: bool, models=None, T: float = 0.4) -> str:
     for model in models:
         tc, walls, corr = {}, {}, {}
         for h in SPACE_MAXH:
-            a5, a25 = (_answer(_space_run(model, h, tau, T)[0], (T,))[1:] for tau in SPACE_TAUS)
+            a5, a25 = (_answer(_space_run(model, h, tau, T)[0], ()) for tau in SPACE_TAUS)
             tc[h] = a25 + (a25 - a5) / 3
             corr[h] = float(np.nanmax(np.abs(tc[h] - a5) / tc[h]))
             walls[h] = _space_run(model, h, SPACE_TAUS[1], T)[1]

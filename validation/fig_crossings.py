@@ -33,6 +33,8 @@ def main(folder: str) -> int:
     worst = 0.0
     for run, model in NAMES.items():
         f = Path(folder) / run / "energy.csv"
+        if not f.exists():
+            sys.exit(f"fig_crossings: {f} not found (run `lipidflow figure results --out {folder}` first)")
         with f.open() as fh:
             rows = list(csv.DictReader(fh))
         h = np.array([[float(r["t"]), float(r["U_H"])] for r in rows])

@@ -19,6 +19,7 @@ from .loop import AdaptiveDt, HalveDt, IterationInterval, Simulation, TimeInterv
 from .models import get_model
 from .timestepping.ale import ALEStepper
 from .timestepping.bdf2 import BDF2Stepper
+from .timestepping.linsolve import make_linear_solver
 
 __all__ = ["build_surface", "build_model", "build_stepper", "build_simulation", "available_inverse",
            "SUMMARY_EVERY"]
@@ -61,8 +62,13 @@ def available_inverse(name: str) -> str:
 def build_stepper(cfg: RunConfig, model, surface) -> ALEStepper:
     sv = cfg.solver
     cls = BDF2Stepper if cfg.time.scheme == "bdf2" else ALEStepper
-    return cls(model, surface, cfg.time.dt, area_correction=sv.area_correction,
-               inverse=available_inverse(sv.inverse), beta_iterations=sv.beta_iterations)
+    inverse = available_inverse(sv.inverse)
+    opts = {} if sv.strategy == "fresh" else {
+        "krylov_tol": sv.krylov_tol, "max_iterations": sv.max_iterations, "refactor_cost": sv.refactor_cost,
+        "reproducible": sv.reproducible}
+    solver = make_linear_solver(sv.strategy, inverse, residual_tol=sv.residual_tol, **opts)
+    return cls(model, surface, cfg.time.dt, area_correction=sv.area_correction, inverse=inverse,
+               beta_iterations=sv.beta_iterations, solver=solver)
 
 
 def initial_values(cfg: RunConfig, stepper: ALEStepper) -> dict:

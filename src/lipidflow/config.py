@@ -179,6 +179,12 @@ class SolverConfig(_Strict):
     """``[solver]``: linear algebra and the area feedback of docs/numerics.md §13."""
 
     inverse: Literal["pardiso", "umfpack", "sparsecholesky"] = "pardiso"
+    strategy: Literal["reuse", "fresh"] = "reuse"
+    residual_tol: Annotated[float, Field(gt=0, le=1e-2)] = 1e-8
+    krylov_tol: Annotated[float, Field(gt=0, lt=1e-2)] = 1e-10
+    max_iterations: Annotated[int, Field(ge=2, le=1000)] = 60
+    refactor_cost: Annotated[float, Field(ge=0, le=1e4)] = 16.0
+    reproducible: bool = True
     area_correction: bool = True
     beta_iterations: Annotated[int, Field(ge=1, le=20)] = 1
     min_angle_deg: Annotated[float, Field(ge=0, lt=60)] = 1.0

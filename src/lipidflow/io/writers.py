@@ -19,7 +19,8 @@ from .vtk import VTKSeries
 __all__ = ["EnergyWriter", "TimingsWriter", "VTKWriter", "CheckpointWriter", "SummaryWriter",
            "PlotWriter", "Progress", "TIMING_COLUMNS"]
 
-TIMING_COLUMNS = ["step", "t_assembly", "t_factorization", "t_solve", "t_substeps", "t_step", "t_diagnostics"]
+TIMING_COLUMNS = ["step", "t_assembly", "t_analysis", "t_factorization", "t_solve", "t_substeps", "t_step",
+                  "t_diagnostics", "krylov_iterations", "factorized"]
 
 
 class EnergyWriter(Writer):
@@ -79,7 +80,8 @@ class VTKWriter(Writer):
 
 
 class CheckpointWriter(Writer):
-    """``checkpoint.npz``: the stepper's state arrays and ``sim.checkpoint_meta()`` plus ``meta`` (the config);
+    """``checkpoint.npz``: the stepper's state and linear-solver arrays and ``sim.checkpoint_meta()`` plus ``meta``
+    (the config);
     also written when a run finishes or is interrupted (never after a failure: the last good one is kept)."""
 
     def __init__(self, folder: Path, meta: dict | None = None):
@@ -90,7 +92,8 @@ class CheckpointWriter(Writer):
     def __call__(self, sim) -> None:
         t0 = time.perf_counter()
         meta = {**sim.checkpoint_meta(), **self.meta}
-        _, self.nbytes = save_checkpoint(self.folder, sim.stepper.state_arrays(), meta)
+        arrays = {**sim.stepper.state_arrays(), **sim.stepper.solver_arrays()}
+        _, self.nbytes = save_checkpoint(self.folder, arrays, meta)
         self.times.append(time.perf_counter() - t0)
 
     def finish(self, sim, status: str) -> None:

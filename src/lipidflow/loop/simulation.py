@@ -172,9 +172,10 @@ class Simulation:
         resid = self.ledger.residual(d["E_total"], dt, d["dissipation"])
         self.ledger.accept(d["E_total"])
         self.row = self.record.row(c.step, c.t, dt, d, resid, d["area"] / self.state.A0 - 1.0)
-        self.timings = {"step": c.step, "t_assembly": tim.assembly, "t_factorization": tim.factorization,
-                        "t_solve": tim.solve, "t_substeps": tim.substeps, "t_step": tim.total,
-                        "t_diagnostics": t_diag}
+        self.timings = {"step": c.step, "t_assembly": tim.assembly, "t_analysis": tim.analysis,
+                        "t_factorization": tim.factorization, "t_solve": tim.solve, "t_substeps": tim.substeps,
+                        "t_step": tim.total, "t_diagnostics": t_diag, "krylov_iterations": tim.iterations,
+                        "factorized": int(tim.factorized)}
         for e in self.entries:
             if e.schedule(self):
                 e.callback(self)
@@ -224,6 +225,9 @@ class Simulation:
     def summary_items(self) -> dict:
         """Summary values of the components (energy law, τ halvings, checkpoint cost, message)."""
         out = {"max_energy_increase": self.ledger.max_increase, "dt_halvings": 0, "rejected_steps": 0}
+        solver = getattr(self.stepper, "linear_solver", None)
+        if solver is not None:   # counts of this process (a resumed run: since its start, plus the checkpoint's)
+            out["linear_solver"] = {"strategy": solver.strategy, **solver.summary()}
         for part in (self.failure_policy, self.controller, *(e.callback for e in self.entries)):
             if part is not None:
                 out.update(part.summary_items())

@@ -15,6 +15,7 @@ from ..discretization.state import State
 from ..geometry.surfaces import Surface
 from ..models.base import Model
 from .fluid import FluidSystem
+from .linsolve import LinearSolveError, SolveStats, make_linear_solver
 from .substep import ScalarFieldStep
 
 __all__ = ["ALEStepper", "StepTimings", "SolveError"]
@@ -30,9 +31,17 @@ class StepTimings:
 
     substeps: float = 0.0
     assembly: float = 0.0
+    analysis: float = 0.0        # pattern compaction + symbolic analysis (reuse strategy: first step only)
     factorization: float = 0.0
-    solve: float = 0.0
+    solve: float = 0.0           # triangular solves / Krylov iterations + residual check
     total: float = 0.0
+    iterations: int = 0          # preconditioner applications of the fluid solve (1: direct)
+    factorized: bool = False     # the fluid matrix of this step was factorised
+
+    @classmethod
+    def with_solve(cls, st: SolveStats, **times) -> "StepTimings":
+        return cls(analysis=st.analysis, factorization=st.factorization, solve=st.solve,
+                           iterations=st.iterations, factorized=st.factorized, **times)
 
 
 class ALEStepper:
@@ -47,10 +56,11 @@ class ALEStepper:
     order = 1   # of the scheme; the local-error estimate uses it
 
     def __init__(self, model: Model, surface: Surface, dt: float, area_correction: bool = True,
-                 inverse: str = "pardiso", beta_iterations: int = 1):
+                 inverse: str = "pardiso", beta_iterations: int = 1, solver="reuse"):
         self.model, self.surface = model, surface
         mesh = surface.mesh
         self.inverse = inverse
+        self.linear_solver = make_linear_solver(solver, inverse) if isinstance(solver, str) else solver
         self.area_correction = area_correction
         self.tau = ngs.Parameter(dt)
         self.tau_prev = ngs.Parameter(dt)  # τ of the previous step: V_o^n = d^n/τ_{n−1} (docs/numerics.md §12)
@@ -148,7 +158,7 @@ class ALEStepper:
         if self.area_correction:
             An = s.area()
             self.area_rate.Set((st.A0 - An) / (self.dt * An))
-        t1, t2, t3 = self._solve_system()
+        t1, stats = self._solve_system()
         st.dissipation = sysm.dissipation_rate()  # D^{n+1} on Γ_h^n
         for sub in self.substeps:
             st.dissipation += sub.rate_dissipation()
@@ -162,29 +172,27 @@ class ALEStepper:
         self.tau_prev.Set(self.dt)
         self.step_count += 1
         t4 = time.perf_counter()
-        return StepTimings(substeps=t0 - t_start, assembly=t1 - t0, factorization=t2 - t1, solve=t3 - t2,
-                           total=t4 - t_start)
+        return StepTimings.with_solve(stats, substeps=t0 - t_start, assembly=t1 - t0, total=t4 - t_start)
 
-    def _solve_system(self) -> tuple[float, float, float]:
-        """Assemble, factorise and solve the fluid system on the current mesh; SolveError on failure.
-        Returns the times after assembly, factorisation and solve."""
+    def _solve_system(self) -> tuple[float, SolveStats]:
+        """Assemble and solve the fluid system on the current mesh; SolveError on failure.
+        Returns the time after assembly and the solve's statistics."""
         sysm = self.system
         with ngs.TaskManager():
             sysm.a.Assemble()
             sysm.f.Assemble()
             t1 = time.perf_counter()
             try:
-                # all DOFs are free: no FreeDofs mask (it makes NGSolve copy the matrix). A fresh
-                # factorisation each step: PARDISO's Update() path is not bitwise reproducible on restart.
-                inv = sysm.a.mat.Inverse(inverse=self.inverse)
-            except Exception as exc:  # noqa: BLE001 - the solver's own message is kept
-                raise SolveError(f"factorisation failed: {exc}") from exc
-            t2 = time.perf_counter()
-            sysm.solution.vec.data = inv * sysm.f.vec
-            t3 = time.perf_counter()
+                stats = self.linear_solver.solve(sysm.a.mat, sysm.f.vec, sysm.solution.vec)
+            except LinearSolveError as exc:
+                raise SolveError(str(exc)) from exc
         if not np.all(np.isfinite(sysm.solution.vec.FV().NumPy())):
             raise SolveError("linear solve returned non-finite values")
-        return t1, t2, t3
+        return t1, stats
+
+    def solver_arrays(self) -> dict:
+        """The linear solver's restart state (checkpoints only: a retried step keeps the solver as it is)."""
+        return self.linear_solver.arrays("linsolve")
 
     # ------------------------------------------------------------------ restart
     def state_arrays(self) -> dict:
@@ -205,6 +213,7 @@ class ALEStepper:
         self.tau_prev.Set(float(tau_prev))
         self.step_count = int(steps)
         self.state.dissipation = float(diss)
+        self.linear_solver.load(arrays, "linsolve")
         if self.estimator is not None:
             self.estimator.load(arrays)
         if self.gauss is not None:

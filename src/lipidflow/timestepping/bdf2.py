@@ -135,8 +135,8 @@ class BDF2Stepper(ALEStepper):
     order = 2   # of the scheme; the local-error estimate uses it
 
     def __init__(self, model, surface, dt: float, area_correction: bool = True, inverse: str = "pardiso",
-                 beta_iterations: int = 1, fields_first: bool = True):
-        super().__init__(model, surface, dt, area_correction, inverse, beta_iterations)
+                 beta_iterations: int = 1, fields_first: bool = True, solver="reuse"):
+        super().__init__(model, surface, dt, area_correction, inverse, beta_iterations, solver=solver)
         self.fields_first = fields_first
         self.coef = {k: ngs.Parameter(v) for k, v in zip(("a0", "a1", "a2", "omega"), (1.0, -1.0, 0.0, 0.0))}
         Xs, Ss, st = self.Xs, self.Ss, self.state
@@ -197,7 +197,7 @@ class BDF2Stepper(ALEStepper):
                 diss_fields += sub.rate_dissipation()
         t_sub = time.perf_counter() - t_sub
         try:
-            t1, t2, t3 = self._solve_system()
+            t1, stats = self._solve_system()
         except SolveError:
             shift.data = -omega * st.d.vec
             s.move(shift)                               # back to Γ^n: the state is unchanged
@@ -229,8 +229,7 @@ class BDF2Stepper(ALEStepper):
         self.tau_prev.Set(tau)
         self.step_count += 1
         t4 = time.perf_counter()
-        return StepTimings(substeps=t_sub, assembly=t1 - t_start - t_sub, factorization=t2 - t1, solve=t3 - t2,
-                           total=t4 - t_start)
+        return StepTimings.with_solve(stats, substeps=t_sub, assembly=t1 - t_start - t_sub, total=t4 - t_start)
 
     def reparametrize(self, passes: int = 1) -> None:
         """Move the nodes of Γ^n tangentially by ``passes`` BGN passes with V = 0 (the shape is kept up to the P2

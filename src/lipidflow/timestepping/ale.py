@@ -15,14 +15,10 @@ from ..discretization.state import State
 from ..geometry.surfaces import Surface
 from ..models.base import Model
 from .fluid import FluidSystem
-from .linsolve import LinearSolveError, SolveStats, make_linear_solver
+from .linsolve import LinearSolveError, SolveError, SolveStats, make_linear_solver
 from .substep import ScalarFieldStep
 
 __all__ = ["ALEStepper", "StepTimings", "SolveError"]
-
-
-class SolveError(RuntimeError):
-    """The linear solve failed or produced non-finite values."""
 
 
 @dataclass
@@ -78,7 +74,8 @@ class ALEStepper:
                            H=ngs.GridFunction(self.Ss, "H"), d=ngs.GridFunction(self.Xs, "d"), fields=fields,
                            K=self.gauss.K if self.gauss is not None else None, A0=surface.area())
         self.substeps = [ScalarFieldStep(spec, self.state, self.Ss, self.tau, self.tau_prev, inverse,
-                                         beta_iterations) for spec in self.specs if not spec.frozen]
+                                         beta_iterations, solver=self.linear_solver.spawn())
+                         for spec in self.specs if not spec.frozen]
         self.system = FluidSystem(model, self.state, (self.Xs, self.Qs, self.Ss), self.tau, self.tau_prev,
                                   self.area_rate)
         self.fes = self.system.fes
@@ -191,8 +188,11 @@ class ALEStepper:
         return t1, stats
 
     def solver_arrays(self) -> dict:
-        """The linear solver's restart state (checkpoints only: a retried step keeps the solver as it is)."""
-        return self.linear_solver.arrays("linsolve")
+        """The linear solvers' restart state (checkpoints only: a retried step keeps the solvers as they are)."""
+        out = self.linear_solver.arrays("linsolve")
+        for sub in self.substeps:
+            out.update(sub.solver.arrays(f"linsolve_{sub.spec.name}"))
+        return out
 
     # ------------------------------------------------------------------ restart
     def state_arrays(self) -> dict:
@@ -214,6 +214,8 @@ class ALEStepper:
         self.step_count = int(steps)
         self.state.dissipation = float(diss)
         self.linear_solver.load(arrays, "linsolve")
+        for sub in self.substeps:
+            sub.solver.load(arrays, f"linsolve_{sub.spec.name}")
         if self.estimator is not None:
             self.estimator.load(arrays)
         if self.gauss is not None:

@@ -89,6 +89,7 @@ class _BDF2FieldStep:
     def __init__(self, spec, stepper: "BDF2Stepper", w, H):
         st, Ss, c = stepper.state, stepper.Ss, stepper.coef
         self.spec, self.state, self.space, self.inverse = spec, st, Ss, stepper.inverse
+        self.solver = stepper.linear_solver.spawn()
         self.tau, self.c = stepper.tau, c
         self.phi = st.fields[spec.name]
         self.phi_n = ngs.GridFunction(Ss, f"{spec.name}_n")
@@ -112,7 +113,7 @@ class _BDF2FieldStep:
         with ngs.TaskManager():
             self.a.Assemble()
             self.f.Assemble()
-            self.phi.vec.data = self.a.mat.Inverse(self.space.FreeDofs(), inverse=self.inverse) * self.f.vec
+            self.solver.solve(self.a.mat, self.f.vec, self.phi.vec)
         self.phi_prev_old.vec.data = self.phi_prev.vec
         self.phi_prev.vec.data = self.phi_n.vec
 

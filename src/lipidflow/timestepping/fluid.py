@@ -34,6 +34,9 @@ class FluidSystem:
     immobility damps rotations, ∫X × V = 0.
     """
 
+    #: keyword arguments of every integrand's ``Compile`` (benchmarks/assembly_profile.py measures realcompile)
+    compile_flags: dict = {}
+
     def __init__(self, model: Model, state: State, spaces, tau: ngs.Parameter, tau_prev: ngs.Parameter,
                  area_rate: ngs.Parameter):
         self.model, self.state = model, state
@@ -106,14 +109,17 @@ class FluidSystem:
         # one integrator per term: NGSolve assembles small compiled integrands ~3x faster than one big sum
         k = len(self.mesh_extra)
         lhs_m, rhs_m = self.mesh_terms(V, H, d, psi, Y, nu, trials[4:4 + k], tests[4:4 + k])
-        lhs = [p * div_C(W) + div_C(V) * q]
-        rhs = [rhs_m + self.area_rate * q]
+        lhs, names = [p * div_C(W) + div_C(V) * q], ["pressure, inextensibility (F1), (F2)"]
+        rhs, rhs_names = [rhs_m + self.area_rate * q], ["mesh, area feedback (F3), (F2)"]
         if m.rho:
             lhs_i, rhs_i = self.inertia_terms(V, W)
             lhs += lhs_i
+            names += ["inertia: rho/tau mass", "inertia: rho G(V) w"][:len(lhs_i)]
             rhs += rhs_i
+            rhs_names += ["inertia"] * len(rhs_i)
         for stress in m.stresses():
-            for (sig, eta), out, sign in ((stress.implicit(f), lhs, 1.0), (stress.explicit(f), rhs, -1.0)):
+            for (sig, eta), out, out_names, sign in ((stress.implicit(f), lhs, names, 1.0),
+                                                     (stress.explicit(f), rhs, rhs_names, -1.0)):
                 term = None
                 if sig is not None:
                     term = ngs.InnerProduct(sig, GW)
@@ -121,23 +127,28 @@ class FluidSystem:
                     term = ngs.InnerProduct(eta, nW) if term is None else term + ngs.InnerProduct(eta, nW)
                 if term is not None:
                     out.append(sign * term)
+                    out_names.append(f"{type(stress).__name__} ({stress.label or 'stress'})")
         lhs += lhs_m
+        names += ["mesh (F3)", "mesh (F4)"][:len(lhs_m)] + ["mesh"] * max(0, len(lhs_m) - 2)
         # rigid-motion multipliers (Stokes limit)
         mult_tr, mult_te = trials[4 + k:], tests[4 + k:]
         X = s.position
         for i in range(self.n_trans):
             lhs.append(mult_tr[i] * W[i] + mult_te[i] * V[i])
+            names.append(f"translation multiplier {i}")
         if self.n_rot:
             XV, XW = ngs.Cross(X, V), ngs.Cross(X, W)
             for i in range(self.n_rot):
                 lam, mu = mult_tr[self.n_trans + i], mult_te[self.n_trans + i]
                 lhs.append(lam * XW[i] + mu * XV[i])
+                names.append(f"rotation multiplier {i}")
+        self.term_names, self.rhs_term_names = names, rhs_names   # one per integrator of a and f
         self.a = ngs.BilinearForm(self.fes)
         for term in lhs:
-            self.a += term.Compile() * dS
+            self.a += term.Compile(**self.compile_flags) * dS
         self.f = ngs.LinearForm(self.fes)
         for term in rhs:
-            self.f += term.Compile() * dS
+            self.f += term.Compile(**self.compile_flags) * dS
 
     def dissipation_rate(self, V=None, H=None, fields: dict | None = None) -> float:
         """D = Σ_dissipative (σ(V), G(V)) + (η(V), n(V)) (paper, section energy_rate) on the current surface;

@@ -29,7 +29,7 @@ import ngsolve as ngs
 from ngsolve.krylovspace import GMRESSolver
 from pyngcore import Flags
 
-__all__ = ["SolveStats", "FreshSolver", "ReusingSolver", "make_linear_solver", "LinearSolveError",
+__all__ = ["SolveError", "SolveStats", "FreshSolver", "ReusingSolver", "make_linear_solver", "LinearSolveError",
            "REFACTOR_COST"]
 
 # Cost of a numeric factorisation (PARDISO phase 22) in GMRES iterations (one preconditioner application and
@@ -38,7 +38,11 @@ __all__ = ["SolveStats", "FreshSolver", "ReusingSolver", "make_linear_solver", "
 REFACTOR_COST = 16.0
 
 
-class LinearSolveError(RuntimeError):
+class SolveError(RuntimeError):
+    """The linear solve failed or produced non-finite values (the loop retries or fails the step)."""
+
+
+class LinearSolveError(SolveError):
     """A factorisation failed, or a solve's residual exceeds the tolerance."""
 
 
@@ -90,6 +94,10 @@ class FreshSolver:
         _check_residual(st.residual, self.residual_tol)
         return st
 
+    def spawn(self) -> "FreshSolver":
+        """A new solver with the same options (for another system)."""
+        return FreshSolver(self.inverse, self.residual_tol)
+
     def arrays(self, prefix: str) -> dict:
         return {}
 
@@ -127,6 +135,11 @@ class ReusingSolver:
         self._reset_pattern()
         self.analyses = self.factorizations = self.solves = self.krylov_iterations = 0
         self._restore = None   # arrays of a checkpoint, applied at the next solve
+
+    def spawn(self) -> "ReusingSolver":
+        """A new solver with the same options (for another system)."""
+        return ReusingSolver(self.inverse, self.residual_tol, self.krylov_tol, self.max_iterations,
+                             self.refactor_cost, self.ordering, self.reproducible)
 
     def _reset_pattern(self):
         self._nze = None

@@ -7,6 +7,7 @@ from ..discretization import quadrature
 from ..discretization.state import State
 from ..discretization.surface_ops import grad_s
 from ..models.base import ScalarField
+from .linsolve import make_linear_solver
 
 __all__ = ["ScalarFieldStep"]
 
@@ -23,9 +24,10 @@ class ScalarFieldStep:
     """
 
     def __init__(self, spec: ScalarField, state: State, space, tau: ngs.Parameter, tau_prev: ngs.Parameter,
-                 inverse: str, iterations: int = 1):
+                 inverse: str, iterations: int = 1, solver=None):
         self.spec, self.state, self.space = spec, state, space
         self.tau, self.inverse, self.iterations = tau, inverse, int(iterations)
+        self.solver = solver if solver is not None else make_linear_solver("fresh", inverse)
         self.phi = state.fields[spec.name]
         self.phi_n = ngs.GridFunction(space, f"{spec.name}_n")      # φ^n
         self.phi_lag = ngs.GridFunction(space, f"{spec.name}_lag")  # φ^* of the Picard iteration
@@ -51,7 +53,7 @@ class ScalarFieldStep:
             with ngs.TaskManager():
                 self.a.Assemble()
                 self.f.Assemble()
-                self.phi.vec.data = self.a.mat.Inverse(self.space.FreeDofs(), inverse=self.inverse) * self.f.vec
+                self.solver.solve(self.a.mat, self.f.vec, self.phi.vec)
             self.phi_lag.vec.data = self.phi.vec
 
     def rate(self):

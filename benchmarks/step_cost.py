@@ -23,6 +23,7 @@ How to run
     .venv/bin/python benchmarks/step_cost.py                  # 4 sizes × {nsh, lh} × {fresh, reuse}
     .venv/bin/python benchmarks/step_cost.py --quick          # the two smallest sizes
     .venv/bin/python benchmarks/step_cost.py --sizes 0.2,0.1 --models nsh --json out.json
+    .venv/bin/python benchmarks/step_cost.py --quick --variants fresh,reuse,reuse-nr   # + reproducible mode off
 
 Expected runtime (2 cores, idle): about 40 min for the full run (the 200k-DOF fresh steps take 1 min each),
 2 min for --quick. Times are wall-clock; fill and memory are not noisy.
@@ -50,6 +51,10 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
 
+VARIANTS = {"fresh": {"strategy": "fresh"}, "reuse": {"strategy": "reuse"},
+            "reuse-nr": {"strategy": "reuse", "reproducible": False}}   # nr: PARDISO's reproducible mode off
+
+
 def _config(model: str, maxh: float, strategy: str):
     from lipidflow.config import parse_config
     from lipidflow.paper.cases import RESULTS_RUNS
@@ -58,7 +63,7 @@ def _config(model: str, maxh: float, strategy: str):
     return parse_config({"surface": {"shape": "sphere", "maxh": maxh,
                                      "perturbation": [{"l": 5, "m": 3, "amplitude": 0.5}]},
                          "model": dict(table), "time": {"scheme": "euler", "dt": DT},
-                         "solver": {"strategy": strategy}})
+                         "solver": dict(VARIANTS[strategy])})
 
 
 def _pardiso_stats(inv) -> dict:
@@ -104,7 +109,7 @@ def run_single(maxh: float, model: str, strategy: str, steps: int) -> dict:
     res["mean"] = {key: sum(s[key] for s in per_step) / steps for key in per_step[0]}
     ls = stepper.linear_solver
     res["nze"] = int(stepper.system.a.mat.nze)
-    if strategy == "reuse":
+    if strategy != "fresh":
         res["compact_nze"] = int(ls._mc.nze)
         res.update(_pardiso_stats(ls._inv))
         fac = [s["factorization"] for s in per_step if s["factorized"]]
@@ -167,7 +172,7 @@ def report(results: list[dict]) -> None:
         ratio = _total(m) / _total(fresh["mean"]) if fresh else float("nan")
         r["ratio"] = ratio
         goal = ""
-        if strategy == "reuse" and fresh:
+        if strategy != "fresh" and fresh:
             g = GOAL["small"] if r["ndofs"] < 25_000 else GOAL["large"]
             goal = f"ratio<={g}: {'PASS' if ratio <= g else 'MISS'}"
             if r["ndofs"] > 150_000:
@@ -184,7 +189,7 @@ def report(results: list[dict]) -> None:
            f"{'PARDISO MB':>10} {'factorised steps':>16} {'phase22/iteration':>17}")
     print(hdr + "\n" + "-" * len(hdr))
     for r in results:
-        if r["strategy"] != "reuse":
+        if r["strategy"] == "fresh":
             continue
         nf = f"{sum(s['factorized'] for s in r['per_step'])}/{len(r['per_step'])}"
         print(f"{r['model']:>5} {r['ndofs']:>7} {r['nze']:>11} {r.get('compact_nze', 0):>11} "
@@ -194,7 +199,7 @@ def report(results: list[dict]) -> None:
 
     print("\ngrowth of the total step in N (fit t ∝ N^k over the sizes run):")
     for model in sorted({r["model"] for r in results}):
-        for strategy in ("fresh", "reuse"):
+        for strategy in VARIANTS:
             rows = sorted((r for r in results if r["model"] == model and r["strategy"] == strategy),
                           key=lambda r: r["ndofs"])
             if len(rows) >= 2:
@@ -207,6 +212,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", help="comma list of maxh (default %s)" % ",".join(map(str, DEFAULT_SIZES)))
     ap.add_argument("--models", default="nsh,lh", help="comma list of nsh, lh (default nsh,lh)")
     ap.add_argument("--steps", type=int, help="timed steps per run (default: fresh 3, reuse 12)")
+    ap.add_argument("--variants", default="fresh,reuse",
+                    help="comma list of fresh, reuse, reuse-nr (reuse with solver.reproducible = false)")
     ap.add_argument("--quick", action="store_true", help="only the two smallest sizes")
     ap.add_argument("--json", help="also write the raw results to this file")
     ap.add_argument("--single", type=float, help=argparse.SUPPRESS)   # internal: one run in this process
@@ -215,6 +222,9 @@ def main(argv=None) -> int:
     models = args.models.split(",")
     if not set(models) <= {"nsh", "lh"}:
         ap.error("--models: allowed nsh, lh")
+    variants = args.variants.split(",")
+    if not set(variants) <= set(VARIANTS):
+        ap.error(f"--variants: allowed {', '.join(VARIANTS)}")
     if args.steps is not None and args.steps < 1:
         ap.error("--steps must be >= 1")
     if args.single is not None:
@@ -228,9 +238,9 @@ def main(argv=None) -> int:
     results = []
     for h in sizes:
         for model in models:
-            for strategy in ("fresh", "reuse"):
+            for strategy in variants:
                 print(f"running {model} maxh {h:g} {strategy} in a fresh process ...", file=sys.stderr, flush=True)
-                results.append(_run_child(h, model, strategy, args.steps or STEPS[strategy]))
+                results.append(_run_child(h, model, strategy, args.steps or STEPS[strategy.split("-")[0]]))
                 if args.json:   # partial results survive an interrupted run
                     with open(args.json, "w") as fh:
                         json.dump(results, fh, indent=1)

@@ -2,6 +2,7 @@
 then compare the outputs file by file.
 
     .venv/bin/python validation/behaviour_unchanged.py --base eff66eb [--out /tmp/behaviour] [--quick]
+        [--set solver.strategy=fresh]     # overrides for this tree only
 
 Cases: the quick-start demo (examples/nsh_sym_demo.toml, 500 steps), short BE and LH runs (30 steps), and short
 runs of the less-travelled paths (material Φ with ξ ≠ 0 for LH and NSH, the Stokes limit ρ = 0 for NSH and BE
@@ -39,10 +40,10 @@ CASES = {
 }
 
 
-def run_case(src: Path, examples_root: Path, name: str, out: Path) -> int:
+def run_case(src: Path, examples_root: Path, name: str, out: Path, extra=()) -> int:
     config, sets = CASES[name]
     cmd = [sys.executable, "-m", "lipidflow", "run", str(examples_root / config), "--out", str(out / name), "--quiet"]
-    for s in sets:
+    for s in (*sets, *extra):
         cmd += ["--set", s]
     env = {**os.environ, "PYTHONPATH": str(src / "src"), "OMP_NUM_THREADS": "1"}
     res = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -86,6 +87,8 @@ def main() -> int:
     ap.add_argument("--base", required=True, help="the earlier commit (e.g. eff66eb)")
     ap.add_argument("--out", type=Path, default=None, help="folder of the two run trees (default: a temp folder)")
     ap.add_argument("--quick", action="store_true", help="all cases but the 500-step demo")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="an override for this tree's runs only (e.g. solver.strategy=fresh: keys the base lacks)")
     args = ap.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="lipidflow-behaviour-"))
     base_tree = out / "base-src"
@@ -94,7 +97,7 @@ def main() -> int:
                        capture_output=True)
     names = [n for n in CASES if not (args.quick and n == "demo")]
     jobs = [(base_tree, base_tree, n, out / "base") for n in names]
-    jobs += [(ROOT, base_tree, n, out / "new") for n in names]  # the base commit's example files for both
+    jobs += [(ROOT, base_tree, n, out / "new", args.set) for n in names]  # the base commit's examples for both
     with ThreadPoolExecutor(2) as pool:
         codes = list(pool.map(lambda j: run_case(*j), jobs))
     if any(codes):

@@ -91,6 +91,10 @@ BAD = [
     ("BE unbounded", "[model]\nname = 'be'\nc = -1.0\n", [], "c > 0"),
     ("LH key on BE", "[model]\nname = 'be'\nkappa = 0.2\n", [], "model.kappa"),
     ("beta iterations 0", "[solver]\nbeta_iterations = 0\n", [], "solver.beta_iterations"),
+    ("unknown strategy", "[solver]\nstrategy = 'lu'\n", [], "solver.strategy"),
+    ("residual tol 0", "", ["--set", "solver.residual_tol=0"], "solver.residual_tol"),
+    ("krylov tol too loose", "", ["--set", "solver.krylov_tol=0.5"], "solver.krylov_tol"),
+    ("max iterations 1", "", ["--set", "solver.max_iterations=1"], "solver.max_iterations"),
 ]
 
 

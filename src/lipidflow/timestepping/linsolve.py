@@ -109,7 +109,9 @@ class FreshSolver:
 
 
 def _check_residual(res: float, tol: float) -> None:
-    if not np.isfinite(res) or res > tol:
+    if not np.isfinite(res):
+        raise LinearSolveError("linear solve returned non-finite values")
+    if res > tol:
         raise LinearSolveError(f"linear solve residual {res:.3g} exceeds solver.residual_tol = {tol:g}")
 
 
@@ -231,30 +233,34 @@ class ReusingSolver:
             st.factorized = True
         st.analysis = time.perf_counter() - t0
 
-        def factorize():
+        def timed(fn):
             t = time.perf_counter()
-            self._factorize()
+            fn()
             st.factorization += time.perf_counter() - t
             st.factorized = True
 
-        if self._refactor_next:
-            factorize()
-        x, mc = self._x, self._mc
-        its = None if st.factorized else self._gmres(rhs)
-        krylov = its is not None
-        if not krylov:            # a new factorisation, or GMRES did not converge: refactorise, solve directly
-            if not st.factorized:
-                factorize()
-            x.data = self._inv * rhs
-            its = 1
-        st.residual = _residual(mc, rhs, x, self._work)
-        if st.residual > self.residual_tol and krylov:
-            factorize()
-            x.data = self._inv * rhs
-            its += 1
-            st.residual = _residual(mc, rhs, x, self._work)
-        _check_residual(st.residual, self.residual_tol)
-        sol.data = x
+        # the ladder: Krylov with the last factorisation; a numeric factorisation of this matrix; a new analysis
+        analysed, factorized = st.factorized, False
+        if self._refactor_next and not analysed:
+            timed(self._factorize)
+            factorized = True
+        its = 0
+        while True:
+            ok, used = self._attempt(rhs, direct=analysed or factorized)
+            its += used
+            if ok:
+                break
+            if not (analysed or factorized):
+                timed(self._factorize)
+                factorized = True
+            elif not analysed:    # even a factorisation of this very matrix did not do: pivots of another matrix
+                timed(self._analyse)
+                analysed = True
+            else:
+                _check_residual(self._last_res, self.residual_tol)
+                raise LinearSolveError(f"GMRES did not converge in solver.max_iterations = {self.max_iterations}")
+        st.residual = self._last_res
+        sol.data = self._x
         st.iterations = its
         self.solves += 1
         self.krylov_iterations += its
@@ -264,23 +270,42 @@ class ReusingSolver:
         st.solve = time.perf_counter() - t0 - st.analysis - st.factorization
         return st
 
-    def _gmres(self, rhs) -> int | None:
+    def _attempt(self, rhs, direct: bool) -> tuple[bool, int]:
+        """One rung: (after a factorisation) the direct solution, accepted if its residual is below krylov_tol
+        (and residual_tol), else GMRES from it (or from the last solution). Returns (success, preconditioner
+        applications)."""
+        x, used = self._x, 0
+        if direct:
+            x.data = self._inv * rhs
+            used = 1
+            self._last_res = _residual(self._mc, rhs, x, self._work)
+            if self._last_res <= min(self.krylov_tol, self.residual_tol):
+                return True, used
+            if not np.isfinite(self._last_res):   # a broken factorisation: nothing to iterate on
+                return False, used
+        converged, its = self._gmres(rhs)
+        self._last_res = _residual(self._mc, rhs, x, self._work)
+        return converged and self._last_res <= self.residual_tol, used + its
+
+    def _gmres(self, rhs) -> tuple[bool, int]:
         """Left-preconditioned GMRES from the last solution x⁰ to ‖M(b − A x)‖ ≤ krylov_tol ‖x⁰‖ (the scale of
-        ‖M b‖ ≈ ‖A⁻¹b‖, without an extra application; starting from x⁰ saves 1–2 of ~9 iterations); its
-        preconditioner applications, or None without convergence."""
+        ‖M b‖ ≈ ‖A⁻¹b‖, without an extra application; starting from x⁰ saves 1–2 of ~9 iterations). Returns
+        (converged, preconditioner applications)."""
         x = self._x
         target = self.krylov_tol * ngs.Norm(x)
-        if not target > 0:
-            return None
-        solver = GMRESSolver(mat=self._mc, pre=self._inv, atol=target, maxiter=self.max_iterations,
-                             printrates=False)
+        if not target > 0:          # x⁰ = 0 (b = 0 before): relative to the first residual
+            target = None
+        solver = GMRESSolver(mat=self._mc, pre=self._inv, atol=target, tol=None if target else self.krylov_tol,
+                             maxiter=self.max_iterations, printrates=False)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            solver.Solve(rhs=rhs, sol=x, initialize=False)
+            try:
+                solver.Solve(rhs=rhs, sol=x, initialize=False)
+            except Exception:  # noqa: BLE001 - a breakdown (singular Hessenberg matrix): not converged
+                return False, solver.iterations
         res = solver.residuals
-        if not res or not np.isfinite(res[-1]) or res[-1] > target:
-            return None
-        return solver.iterations
+        goal = target if target else self.krylov_tol * (res[0] if res else 0.0)
+        return bool(res) and bool(np.isfinite(res[-1])) and res[-1] <= goal, solver.iterations
 
     # ------------------------------------------------------------------ restart
     def arrays(self, prefix: str) -> dict:

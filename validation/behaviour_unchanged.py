@@ -28,8 +28,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {
     "demo": ("examples/nsh_sym_demo.toml", []),
-    "be": ("examples/be_demo.toml", ["time.t_end=0.3", "output.vtk_every=10"]),
-    "lh": ("examples/lh_demo.toml", ["time.t_end=0.3", "output.vtk_every=10"]),
+    "be": ("examples/be_demo.toml", ["time.t_end=0.3", "output.vtk_dt=0.1"]),
+    "lh": ("examples/lh_demo.toml", ["time.t_end=0.3", "output.vtk_dt=0.1"]),
     "lh_mat": ("examples/lh_demo.toml", ["time.t_end=0.1", "model.immobility=material", "model.xi=0.5",
                                          "surface.maxh=0.4"]),
     "nsh_mat": ("examples/nsh_asym_demo.toml", ["time.t_end=0.1", "model.immobility=material", "model.xi=0.5",

@@ -163,6 +163,7 @@ class ReusingSolver:
         self._src = keep[self._vals.astype(np.int64)]
         self._mc, self._mask, self._nze = mc, mask, mat.nze
         self._dropped = np.flatnonzero(~mask)
+        self._dropped_buf = np.empty(self._dropped.size)
         self._x, self._work = mc.CreateColVector(), mc.CreateColVector()
         if self.inverse == "pardiso":
             flags = {"ordering": self.ordering, "refinement": 0}
@@ -223,11 +224,11 @@ class ReusingSolver:
         if self._mc is None or mat.nze != self._nze:
             self._reset_pattern()
             self._build_pattern(mat, vals != 0.0)
-        elif self._dropped.size and np.any(vals[self._dropped]):
+        elif self._dropped.size and np.take(vals, self._dropped, out=self._dropped_buf, mode="clip").any():
             # an entry outside the pattern became nonzero: widen the pattern, analyse again
             self._build_pattern(mat, self._mask | (vals != 0.0))
             self._inv = None
-        self._vals[:] = vals[self._src]
+        np.take(vals, self._src, out=self._vals, mode="clip")   # compact values, no temporary (clip: no checks)
         if self._inv is None:
             self._analyse()
             st.factorized = True

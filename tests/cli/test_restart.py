@@ -93,7 +93,8 @@ def test_sigterm_checkpoints_marks_interrupted_and_resumes(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted" and "SIGTERM" in s["message"]
     _, meta = load_checkpoint(out)
-    assert meta["step"] == s["steps"] >= 4
+    # steps 1..3 were logged before the signal; it may land between two steps (then no 4th one is taken)
+    assert meta["step"] == s["steps"] >= 3
     rows = (out / "energy.csv").read_text().splitlines()
     assert len(rows) == s["steps"] + 2  # header + steps 0..n: nothing lost, nothing half-written
     res = _run(case, "--out", out, "--resume", "--set", "time.t_end=0.1")

@@ -1,13 +1,14 @@
 """Linear solves of the step systems (docs/numerics.md §16).
 
-``FreshSolver`` is the path of lipidflow ≤ 0.4: a new factorisation of the assembled matrix for every solve.
+``FreshSolver`` is the path before issue 11: a new factorisation of the assembled matrix for every solve.
 ``ReusingSolver`` (``solver.strategy = "reuse"``, the default) exploits that the system changes little from one
 step to the next:
 
 * the matrix is **compacted** once per run: NGSolve's product-space pattern couples every unknown of an element
   with every other, and about half of its entries are exact zeros (the (p, p), (p, H), (d, p) … blocks, the
   uncoupled components of (G(d), G(Y)));
-* the **symbolic analysis** (METIS ordering, phase 11) is done once, on the first matrix of the run;
+* the **symbolic analysis** (METIS ordering; PARDISO phase 12 with its first factorisation) is done once, on the
+  first matrix of the run;
 * a **numeric factorisation** (phase 22) is made only when it pays: in between, GMRES preconditioned by the last
   factorisation solves the current system to a relative tolerance far below the discretisation error;
 * the true residual ‖b − A x‖/‖b‖ of **every** solve is checked against ``solver.residual_tol``.
@@ -33,8 +34,8 @@ __all__ = ["SolveError", "SolveStats", "FreshSolver", "ReusingSolver", "make_lin
            "REFACTOR_COST"]
 
 # Cost of a numeric factorisation (PARDISO phase 22) in GMRES iterations (one preconditioner application and
-# one product each), measured on the paper's NSH system: 15 (10k DOFs), 17 (40k), 19 (100k)
-# (benchmarks/step_cost.py, "phase22/iteration" column). Only its order of magnitude matters.
+# one product each), measured on the paper's NSH and LH systems: 6–7 (10k DOFs), 10–16 (40k), 15–17 (100k),
+# 21–22 (200k) (benchmarks/step_cost.py, "phase22/iteration" column). The cost near the optimum is flat.
 REFACTOR_COST = 16.0
 
 
@@ -122,8 +123,9 @@ class ReusingSolver:
     iterations): after each solve, the cycle's mean cost per solve is c̄ = (F + Σ iterations)/solves; when the
     last solve alone needed more than c̄ iterations, the next solve refactorises. With iterations growing as the
     factorisation ages, this stops the cycle near its cost minimum (it is the optimality condition of the
-    cycle length). A GMRES that does not converge in ``max_iterations``, or a residual above
-    ``residual_tol``, refactorises at once and solves directly.
+    cycle length). Each solve climbs a ladder (docs/numerics.md §16): GMRES with the last factorisation; if it
+    does not converge in ``max_iterations`` or leaves a residual above ``residual_tol``, a numeric factorisation
+    of this matrix (its direct solution, else GMRES from it); then a new analysis; then LinearSolveError.
     """
 
     strategy = "reuse"

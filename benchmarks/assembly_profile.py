@@ -39,20 +39,26 @@ def _best(fn, repeat=3) -> float:
 
 
 def _stepper(model: str, maxh: float, steps: int = 2, solver: str = "reuse"):
+    """The benchmark case of step_cost.py, initialised and advanced ``steps`` Euler steps."""
     from lipidflow.build import build_model, build_stepper, build_surface
-    from lipidflow.config import parse_config
-    from lipidflow.paper.cases import RESULTS_RUNS
+    from step_cost import _config   # this folder is on sys.path when a script here runs
 
-    table = {r.name: r.model for r in RESULTS_RUNS}["nsh_sym" if model == "nsh" else model]
-    cfg = parse_config({"surface": {"shape": "sphere", "maxh": maxh,
-                                    "perturbation": [{"l": 5, "m": 3, "amplitude": 0.5}]},
-                        "model": dict(table), "time": {"scheme": "euler", "dt": 1e-3},
-                        "solver": {"strategy": solver}})
+    cfg = _config(model, maxh, solver)
     st = build_stepper(cfg, build_model(cfg), build_surface(cfg))
     st.initialize()
     for _ in range(steps):
         st.step()
     return st
+
+
+def _per_integrator(form, make, names) -> list:
+    """(time, index, name) of each integrator of ``form`` assembled alone in a new form ``make()``."""
+    rows = []
+    for k, integ in enumerate(form.integrators):
+        alone = make()
+        alone += integ
+        rows.append((_best(alone.Assemble), k, names[k]))
+    return rows
 
 
 def profile(model: str, maxh: float) -> None:
@@ -65,17 +71,9 @@ def profile(model: str, maxh: float) -> None:
     print(f"\n{model.upper()}, maxh {maxh:g}: {st.fes.ndof} DOFs, {len(list(sysm.a.integrators))} integrators")
     with ngs.TaskManager():
         whole = _best(sysm.a.Assemble)
-        rows = []
-        for k, integ in enumerate(sysm.a.integrators):
-            bf = ngs.BilinearForm(st.fes)
-            bf += integ
-            rows.append((_best(bf.Assemble), k, sysm.term_names[k]))
+        rows = _per_integrator(sysm.a, lambda: ngs.BilinearForm(st.fes), sysm.term_names)
         f = _best(sysm.f.Assemble)
-        frows = []
-        for k, integ in enumerate(sysm.f.integrators):
-            lf = ngs.LinearForm(st.fes)
-            lf += integ
-            frows.append((_best(lf.Assemble), k, sysm.rhs_term_names[k]))
+        frows = _per_integrator(sysm.f, lambda: ngs.LinearForm(st.fes), sysm.rhs_term_names)
         sub = [(_best(lambda s=s: (s.a.Assemble(), s.f.Assemble())), s.spec.name) for s in st.substeps]
     diss = _best(sysm.dissipation_rate)
     gauss = _best(st.gauss.update) if st.gauss is not None else 0.0

@@ -36,14 +36,9 @@ import numpy as np
 
 def _matrices(maxh: float, steps: int):
     from lipidflow.build import build_model, build_stepper, build_surface
-    from lipidflow.config import parse_config
-    from lipidflow.paper.cases import RESULTS_RUNS
+    from step_cost import _config   # this folder is on sys.path when a script here runs
 
-    table = {r.name: r.model for r in RESULTS_RUNS}["nsh_sym"]
-    cfg = parse_config({"surface": {"shape": "sphere", "maxh": maxh,
-                                    "perturbation": [{"l": 5, "m": 3, "amplitude": 0.5}]},
-                        "model": dict(table), "time": {"scheme": "euler", "dt": 1e-3},
-                        "solver": {"strategy": "fresh"}})
+    cfg = _config("nsh", maxh, "fresh")
     st = build_stepper(cfg, build_model(cfg), build_surface(cfg))
     st.initialize()
     mats, rhss = [], []
@@ -54,26 +49,19 @@ def _matrices(maxh: float, steps: int):
     return st.system.a.mat, mats, rhss
 
 
-def _compact(mat, mask):
-    import ngsolve as ngs
-
-    rows, cols, _ = mat.COO()
-    keep = np.flatnonzero(mask)
-    mc = ngs.la.SparseMatrixd.CreateFromCOO(np.asarray(rows)[keep], np.asarray(cols)[keep],
-                                            np.arange(len(keep), dtype=float), mat.height, mat.width)
-    src = keep[mc.AsVector().FV().NumPy().astype(np.int64)]
-    return mc, src
-
-
 def measure(label, mat, src, mats, rhss, flags, threads: int | None = None) -> dict:
     import ngsolve as ngs
     from ngsolve.krylovspace import GMRESSolver
     from pyngcore import Flags
 
+    from step_cost import _pardiso_stats
+
     mat.inverse_flags = Flags(flags)
     vals = mat.AsVector().FV().NumPy()
-    set_vals = (lambda k: vals.__setitem__(slice(None), mats[k])) if src is None else \
-        (lambda k: vals.__setitem__(slice(None), mats[k][src]))
+
+    def set_vals(k):
+        vals[:] = mats[k] if src is None else mats[k][src]
+
     b, x, r = mat.CreateColVector(), mat.CreateColVector(), mat.CreateColVector()
     out = {"variant": label}
     # outside a TaskManager NGSolve runs PARDISO (and the products) with 1 thread
@@ -86,8 +74,8 @@ def measure(label, mat, src, mats, rhss, flags, threads: int | None = None) -> d
         t0 = time.perf_counter()
         inv.Update()
         out["phase22"] = time.perf_counter() - t0
-        p = inv._params
-        out["fill"], out["mb"], out["perturbed"] = int(p[17]), max(p[14], p[15] + p[16]) / 1024.0, int(p[13])
+        ps = _pardiso_stats(inv)
+        out["fill"], out["mb"], out["perturbed"] = ps["factor_nnz"], ps["pardiso_mb"], ps["perturbed_pivots"]
         b.FV().NumPy()[:] = rhss[1]
         sols = []
         t0 = time.perf_counter()
@@ -120,9 +108,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     import ngsolve as ngs
 
+    from lipidflow.timestepping.linsolve import compact_matrix
+
     mat, mats, rhss = _matrices(args.maxh, args.steps)
     mask = mats[0] != 0.0
-    mc, src = _compact(mat, mask)
+    mc, src = compact_matrix(mat, mask)
     with ngs.TaskManager():
         nthreads = ngs.GetNumThreads()
     base = {"ordering": "metis", "refinement": 0}

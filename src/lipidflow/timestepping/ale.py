@@ -15,7 +15,7 @@ from ..discretization.state import State
 from ..geometry.surfaces import Surface
 from ..models.base import Model
 from .fluid import FluidSystem
-from .linsolve import LinearSolveError, SolveError, SolveStats, make_linear_solver
+from .linsolve import SolveError, SolveStats, make_linear_solver
 from .substep import ScalarFieldStep
 
 __all__ = ["ALEStepper", "StepTimings", "SolveError"]
@@ -179,12 +179,8 @@ class ALEStepper:
             sysm.a.Assemble()
             sysm.f.Assemble()
             t1 = time.perf_counter()
-            try:
-                stats = self.linear_solver.solve(sysm.a.mat, sysm.f.vec, sysm.solution.vec)
-            except LinearSolveError as exc:
-                raise SolveError(str(exc)) from exc
-        if not np.all(np.isfinite(sysm.solution.vec.FV().NumPy())):
-            raise SolveError("linear solve returned non-finite values")
+            # LinearSolveError (a SolveError) on a failed factorisation, a non-finite or too large residual
+            stats = self.linear_solver.solve(sysm.a.mat, sysm.f.vec, sysm.solution.vec)
         return t1, stats
 
     def solver_arrays(self) -> dict:

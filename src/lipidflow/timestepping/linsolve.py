@@ -31,7 +31,7 @@ from ngsolve.krylovspace import GMRESSolver
 from pyngcore import Flags
 
 __all__ = ["SolveError", "SolveStats", "FreshSolver", "ReusingSolver", "make_linear_solver", "LinearSolveError",
-           "REFACTOR_COST"]
+           "REFACTOR_COST", "compact_matrix"]
 
 # Cost of a numeric factorisation (PARDISO phase 22) in GMRES iterations (one preconditioner application and
 # one product each), measured on the paper's NSH and LH systems: 6–7 (10k DOFs), 10–16 (40k), 15–17 (100k),
@@ -57,6 +57,17 @@ class SolveStats:
     iterations: int = 0          # preconditioner applications (1 for a direct solve)
     factorized: bool = False     # this matrix was factorised (analysis or numeric factorisation)
     residual: float = 0.0        # ‖b − A x‖ / ‖b‖
+
+
+def compact_matrix(mat, mask: np.ndarray):
+    """(mc, src): the matrix of the entries of ``mat`` where ``mask`` (over its value array) holds, and the
+    positions in ``mat``'s value array of mc's values (mc's values = mat's values[src])."""
+    rows, cols, _ = mat.COO()
+    keep = np.flatnonzero(mask)
+    # values = positions: the compact matrix's value array then says where each entry comes from
+    mc = ngs.la.SparseMatrixd.CreateFromCOO(np.asarray(rows)[keep], np.asarray(cols)[keep],
+                                            np.arange(len(keep), dtype=float), mat.height, mat.width)
+    return mc, keep[mc.AsVector().FV().NumPy().astype(np.int64)]
 
 
 def _residual(mat, rhs, sol, work) -> float:
@@ -151,18 +162,13 @@ class ReusingSolver:
         self._analysis_vals = self._factor_vals = None
         self._vals = None
         self._cycle_its, self._cycle_solves, self._refactor_next = 0, 0, False
-        self._x = self._work = None
+        self._x = self._work = self._dropped_buf = None
+        self._last_res = float("nan")
 
     # ------------------------------------------------------------------ pattern and factorisations
     def _build_pattern(self, mat, mask: np.ndarray):
-        rows, cols, _ = mat.COO()
-        keep = np.flatnonzero(mask)
-        rows, cols = np.asarray(rows)[keep], np.asarray(cols)[keep]
-        # values = positions: the compact matrix's value array then says where each entry comes from
-        mc = ngs.la.SparseMatrixd.CreateFromCOO(rows, cols, np.arange(len(keep), dtype=float), mat.height,
-                                                mat.width)
+        mc, self._src = compact_matrix(mat, mask)
         self._vals = mc.AsVector().FV().NumPy()
-        self._src = keep[self._vals.astype(np.int64)]
         self._mc, self._mask, self._nze = mc, mask, mat.nze
         self._dropped = np.flatnonzero(~mask)
         self._dropped_buf = np.empty(self._dropped.size)

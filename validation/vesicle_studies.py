@@ -95,8 +95,9 @@ def frames(run: Path) -> list[tuple[float, Path]]:
 
 
 def read_frame(path: Path) -> dict:
-    """Triangles (N, 3, 3) and point fields per triangle corner ((N, 3) scalars) of one VTK frame (NGSolve's
-    subdivided output: quads are split into two triangles)."""
+    """Triangles (N, 3, 3) and point fields per triangle corner ((N, 3) scalars) of one VTK frame: quadratic
+    triangles (lipidflow's writer) are split into their 4 sub-triangles through the edge midpoints; the linear
+    triangles and quads of older frames (NGSolve's subdivided output) are read too."""
     import meshio
 
     m = meshio.read(path)
@@ -105,6 +106,8 @@ def read_frame(path: Path) -> dict:
         c = block.data
         if block.type == "triangle":
             tri.append(c)
+        elif block.type == "triangle6":  # corners 0, 1, 2, then mid(01), mid(12), mid(20)
+            tri += [c[:, [0, 3, 5]], c[:, [3, 1, 4]], c[:, [5, 4, 2]], c[:, [3, 4, 5]]]
         elif block.type == "quad":
             tri += [c[:, [0, 1, 2]], c[:, [0, 2, 3]]]
     tri = np.concatenate(tri)

@@ -190,7 +190,7 @@ def test_order_parameter_run_writes_beta(tmp_path, name):
     for col in ("beta_min", "beta_mean", "beta_max", "E_elastic", "E_bending", "E_gaussian"):
         assert col in rows[0]
     assert float(rows[-1]["beta_min"]) < 2 / 3  # β moved off 2/3 on the perturbed sphere
-    assert "beta" in (out / "paraview" / "fields_0000000.vtu").read_text(errors="ignore")[:20000]
+    assert 'Name="beta"' in (out / "paraview" / "fields_0000000.vtu").read_text(errors="ignore")
     s = json.loads((out / "summary.json").read_text())
     assert {"beta_min", "beta_mean", "beta_max"} <= set(s)
 

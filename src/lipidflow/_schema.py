@@ -12,7 +12,8 @@ __all__ = ["_Strict", "HarmonicTerm", "closed_range"]
 class _Strict(BaseModel):
     """Unknown keys rejected, no coercion, immutable, no inf/nan."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False,
+                              use_attribute_docstrings=True)  # the field docstrings are the config reference's docs
 
 
 def closed_range(lo: int, hi: int):
@@ -21,6 +22,7 @@ def closed_range(lo: int, hi: int):
         if not lo <= v <= hi:
             raise ValueError(f"must be in [{lo}, {hi}]")
         return v
+    check.bounds = f"[{lo}, {hi}]"  # read by the config reference (docs/_ext)
     return AfterValidator(check)
 
 
@@ -29,8 +31,11 @@ class HarmonicTerm(_Strict):
     and ``[initial.beta] perturbation`` (of β⁰)."""
 
     l: Annotated[int, closed_range(0, 60)]
+    """Degree l of Y_lm."""
     m: int
+    """Order m of Y_lm, |m| ≤ l (m < 0: the sine harmonics)."""
     amplitude: float
+    """Coefficient A_lm."""
 
     @model_validator(mode="after")
     def _m_range(self):

@@ -39,13 +39,21 @@ class SurfaceConfig(_Strict):
     ``kind`` (a prolate or oblate spheroid of reduced volume v whose area is that of the sphere of ``radius``)."""
 
     shape: Literal["sphere", "ellipsoid", "file"] = "sphere"
+    """The initial surface: a sphere of ``radius``, an ellipsoid (``axes``, or ``reduced_volume`` with ``kind``) or a triangulated surface file (``path``)."""
     radius: Positive = 1.0
+    """Sphere radius R; for an ellipsoid given by ``reduced_volume``, the radius of the sphere of equal area."""
     axes: Annotated[list[Positive], Field(min_length=3, max_length=3)] | None = None
+    """Ellipsoid semi-axes [a, b, c] along x, y, z (not with ``reduced_volume``)."""
     reduced_volume: Annotated[float, Field(gt=0, lt=1)] | None = None
+    """Ellipsoid: the reduced volume v = V/((4π/3)R_A³) of a prolate or oblate spheroid (with ``kind``)."""
     kind: Literal["prolate", "oblate"] | None = None
+    """Ellipsoid with ``reduced_volume``: a prolate (cigar) or oblate (disc) spheroid about the z axis."""
     path: str | None = None
+    """``shape = "file"``: a closed triangulated surface read with meshio (STL, OBJ, PLY, VTU, Gmsh, OFF); relative to the config file."""
     maxh: Annotated[float, Field(gt=0, le=10)] = 0.15
+    """Target mesh size h of the surface mesh (netgen); DOFs ≈ 33·4π(R/maxh)²."""
     perturbation: list[PerturbationConfig] = []
+    """Radial perturbation r = R + Σ A_lm Y_lm(x̂) with real orthonormal spherical harmonics: a list of tables ``{l, m, amplitude}`` (sphere and ellipsoid)."""
 
     @model_validator(mode="after")
     def _shape_keys(self):
@@ -127,8 +135,11 @@ class InitialConfig(_Strict):
     angular radius and value, smoothed over width_deg) and noise with seed (geometry/initial_fields.py)."""
 
     velocity: Vec3 = [0.0, 0.0, 0.0]
+    """Uniform initial velocity V⁰ (tangentially projected on Γ_0)."""
     angular_velocity: Vec3 = [0.0, 0.0, 0.0]
+    """Rigid rotation ω: ω × X is added to V⁰."""
     beta: BetaInitial = 2.0 / 3.0
+    """Initial order parameter β⁰ (BE, LH): a number (uniform) or an ``[initial.beta]`` table."""
 
 
 class TimeConfig(_Strict):
@@ -139,15 +150,25 @@ class TimeConfig(_Strict):
     max_halvings times in a run) and keeps the smaller τ."""
 
     dt: Annotated[float, Field(gt=0, le=1.0)] = 1e-3
+    """The time step τ (adaptive: the first step)."""
     t_end: NonNegative = 10.0
+    """End time of the run."""
     max_steps: Annotated[int, Field(ge=0)] | None = None
+    """Optional cap on the number of accepted steps."""
     scheme: Literal["euler", "bdf2"] = "euler"
+    """Time scheme: "euler" (the paper's backward-Euler ALE step, first order) or "bdf2" (variable-step BDF2, second order)."""
     adaptive: bool = False
+    """Control τ by the embedded local-error estimate (both schemes)."""
     tol: Annotated[float, Field(gt=0, lt=1)] = 1e-3
+    """Adaptive: relative RMS local error allowed per step (in X·ν, V and β)."""
     dt_min: Annotated[float, Field(gt=0, le=1.0)] = 1e-7
+    """Adaptive: the smallest step."""
     dt_max: Annotated[float, Field(gt=0, le=1.0)] = 0.1
+    """Adaptive: the largest step."""
     on_failure: Literal["stop", "halve_dt"] = "stop"
+    """A failed step stops the run ("stop") or is retried from its start with τ/2 ("halve_dt")."""
     max_halvings: Annotated[int, Field(ge=1, le=20)] = 4
+    """``halve_dt``: at most this many halvings in a run."""
 
     @model_validator(mode="after")
     def _dt_bounds(self):
@@ -167,13 +188,21 @@ class OutputConfig(_Strict):
     50, checkpoint every 100 steps."""
 
     csv_every: Annotated[int, Field(ge=1)] | None = None
+    """Steps between energy.csv rows (default 1; or ``csv_dt``)."""
     csv_dt: Annotated[float, Field(gt=0)] | None = None
+    """Simulated time between energy.csv rows (instead of ``csv_every``)."""
     vtk_every: Annotated[int, Field(ge=0)] | None = None
+    """Steps between ParaView frames, 0 = none (default 50; or ``vtk_dt``)."""
     vtk_dt: Annotated[float, Field(gt=0)] | None = None
-    vtk_subdivision: Annotated[int, Field(ge=0, le=4)] = 1
+    """Simulated time between ParaView frames (instead of ``vtk_every``)."""
+    vtk_subdivision: Annotated[int, Field(ge=0, le=1)] = 1
+    """ParaView cells: 1 = one quadratic triangle (VTK_QUADRATIC_TRIANGLE) per element on nodes shared with its neighbours (mesh vertices and edge midpoints), exact for the curved P2 surface and the P2 fields; 0 = one linear triangle per element on the shared mesh vertices (smallest files)."""
     checkpoint_every: Annotated[int, Field(ge=0)] | None = None
+    """Steps between checkpoints, 0 = only on exit (default 100; or ``checkpoint_dt``)."""
     checkpoint_dt: Annotated[float, Field(gt=0)] | None = None
+    """Simulated time between checkpoints (instead of ``checkpoint_every``)."""
     plot: bool = True
+    """Draw energy.png (log–log U_H(t) and E_total(t)) at the end of the run."""
 
     @model_validator(mode="after")
     def _one_cadence(self):
@@ -195,15 +224,25 @@ class SolverConfig(_Strict):
     """``[solver]``: linear algebra and the area feedback of docs/numerics.md §13."""
 
     inverse: Literal["pardiso", "umfpack", "sparsecholesky"] = "pardiso"
+    """Sparse direct solver (PARDISO from MKL is about 12× faster than UMFPACK here)."""
     strategy: Literal["reuse", "fresh"] = "reuse"
+    """"reuse": one analysis per run, GMRES preconditioned with the last factorisation; "fresh": factorise every step."""
     residual_tol: Annotated[float, Field(gt=0, le=1e-2)] = 1e-8
+    """Every solve: a relative residual ‖b − Ax‖/‖b‖ above this fails the step (after one refactorisation)."""
     krylov_tol: Annotated[float, Field(gt=0, lt=1e-2)] = 1e-10
+    """GMRES tolerance (relative preconditioned residual); reuse only."""
     max_iterations: Annotated[int, Field(ge=2, le=1000)] = 60
+    """GMRES iterations before a forced refactorisation; reuse only."""
     refactor_cost: Annotated[float, Field(ge=0, le=1e4)] = 16.0
+    """A factorisation's cost in GMRES iterations, for the refactorisation rule (docs/numerics.md §16)."""
     reproducible: bool = True
+    """PARDISO's reproducible mode: bit-identical restarts (solves cost about 2×; reuse only)."""
     area_correction: bool = True
+    """Area feedback in the inextensibility equation (docs/numerics.md §13)."""
     beta_iterations: Annotated[int, Field(ge=1, le=20)] = 1
+    """Picard iterations of the β-step per time step (BE, LH)."""
     min_angle_deg: Annotated[float, Field(ge=0, lt=60)] = 1.0
+    """A smaller element angle (degrees) counts as a failed step."""
 
 
 class ConstraintsConfig(_Strict):
@@ -213,9 +252,13 @@ class ConstraintsConfig(_Strict):
     volume_compliance c: the regularisation ε = c A₀R_A²/υ of the constraint (its steady volume error is τεΔp)."""
 
     volume: Literal["free", "conserve"] = "free"
+    """"free" (the paper) or "conserve": a pressure jump Δp holds the enclosed volume (docs/numerics.md §17)."""
     reduced_volume: Annotated[float, Field(gt=0, le=1)] | None = None
+    """``conserve`` only: move the volume target to reduced volume v at the initial area (with ``deflation_time``)."""
     deflation_time: Annotated[float, Field(gt=0)] | None = None
+    """The time T over which the target moves linearly to ``reduced_volume``; then it is held."""
     volume_compliance: Annotated[float, Field(ge=0, le=1e-2)] = 1e-5
+    """c in the regularisation ε = c·A₀R_A²/υ of the constraint (a tiny membrane permeability; needed at v = 1)."""
 
     @model_validator(mode="after")
     def _deflation_keys(self):
@@ -231,6 +274,7 @@ class MetaConfig(_Strict):
     """``[meta]``: written into the resolved config; ignored on input."""
 
     lipidflow_version: str = ""
+    """The version that wrote the resolved config (ignored on input)."""
 
 
 #: measured constants of :func:`estimate_size`

@@ -14,7 +14,7 @@ __all__ = ["EffectiveWell", "sphere_curvatures", "be_well", "lh_well", "be_equal
 
 @dataclass(frozen=True)
 class EffectiveWell:
-    """f(β) = 3a/2 β² + b/2 β³ + 9c/8 β⁴ with gradient energy 3L/4 |∇β|² (docs/lold.md §1–§3).
+    """f(β) = 3a/2 β² + b/2 β³ + 9c/8 β⁴ with gradient energy 3L/4 ‖∇β‖² (docs/lold.md §1–§3).
 
     (a, b, c) are the thermotropic coefficients shifted by the curvature terms at fixed H, K (:func:`be_well`,
     :func:`lh_well`). β = 0 (Ld) is always critical; for c > 0, b < 0 and 0 < b² − 24ac the other minimum is

@@ -44,7 +44,7 @@ _PTS = [(0, 0), (1, 0), (0, 1), (0.5, 0), (0.5, 0.5), (0, 0.5), (1 / 3, 1 / 3)]
 
 
 def max_norm(surface, cf) -> float:
-    """max over corners, edge midpoints and centroids of |cf| (a scalar or vector CoefficientFunction)."""
+    """max over corners, edge midpoints and centroids of ‖cf‖ (a scalar or vector CoefficientFunction)."""
     ir = ngs.IntegrationRule(_PTS, [0.0] * len(_PTS))
     pts = surface.mesh.MapToAllElements({ngs.ET.TRIG: ir}, ngs.BND)
     vals = np.asarray(cf(pts)).reshape(len(pts), -1)
@@ -94,7 +94,7 @@ def evaluate(model: Model, surface: Surface, state: State, domains: float | None
     """Diagnostics on the current surface Γ_h^n with the FE fields (V^n, H^n) (docs/numerics.md §8).
 
     U_H = ∫ κ/2 H² (the paper's plotted quantity; κ = 2L for BE); E_pot = Σ of the model's energy
-    densities (with the distributional K_h); E_kin = ∫ ρ/2 |V|²; dissipation = D^n of the last step (computed
+    densities (with the distributional K_h); E_kin = ∫ ρ/2 ‖V‖²; dissipation = D^n of the last step (computed
     on Γ_h^{n-1}); reduced volume v = V/((4π/3)R_A³), volume_drift = V/V* − 1 (V* the constraint's target, or V⁰
     when the volume is free), pressure_jump Δp and its work rate Δp (V^{n+1} − Vⁿ)/τ of the last step (§17); min/mean/max
     of every extra field.

@@ -2,7 +2,7 @@
 
 ``[initial] beta`` is a float (uniform β⁰) or a table (:class:`BetaField`)::
 
-    β⁰(X) = mean + Σ_k A_k Y_{l_k m_k}(x̂),      x̂ = (X − c)/|X − c|,  c = ∫X dS / |Γ_0|   (background)
+    β⁰(X) = mean + Σ_k A_k Y_{l_k m_k}(x̂),      x̂ = (X − c)/‖X − c‖,  c = ∫X dS / area(Γ_0)   (background)
     β⁰ ← β⁰ + (value − β⁰)·½(1 − tanh((θ − θ_r)/w))   for each patch in turn,  θ = ∠(x̂, direction)
     β⁰ ← β⁰ + η,   η = P1 interpolant of i.i.d. U[−noise, noise] vertex values (numpy default_rng(seed))
 
@@ -31,6 +31,7 @@ def _open(lo: float, hi: float):
         if not lo < v < hi:
             raise ValueError(f"must be in ({lo:g}, {hi:g})")
         return v
+    check.bounds = f"({lo:g}, {hi:g})"  # read by the config reference (docs/_ext)
     return AfterValidator(check)
 
 
@@ -39,6 +40,7 @@ def _at_least(lo):
         if v < lo:
             raise ValueError(f"must be >= {lo:g}")
         return v
+    check.bounds = f"≥ {lo:g}"  # read by the config reference (docs/_ext)
     return AfterValidator(check)
 
 
@@ -58,9 +60,13 @@ class BetaPatch(_Strict):
     unit vector: it is normalised when used)."""
 
     direction: Annotated[list[float], AfterValidator(_nonzero)]
+    """Axis of the cap, a non-zero [x, y, z] seen from the centroid."""
     radius_deg: Annotated[float, _open(0, 180)]
+    """Angular radius θ_r of the cap, in degrees."""
     value: float
+    """β⁰ inside the cap."""
     width_deg: Annotated[float, _open(0, 180)]
+    """Width w of the tanh rim, in degrees."""
 
 
 class BetaField(_Strict):
@@ -68,11 +74,17 @@ class BetaField(_Strict):
     in order; inside a later cap, away from its rim, its value replaces the earlier ones), then the nodal noise."""
 
     mean: float = _TWO_THIRDS
+    """Background value of β⁰."""
     perturbation: list[BetaHarmonic] = []
+    """Harmonic terms {l, m, amplitude} added to the mean (real orthonormal Y_lm about the centroid)."""
     patch: BetaPatch | None = None
+    """One cap ``{direction, radius_deg, value, width_deg}``."""
     patches: list[BetaPatch] = []
+    """Further caps, applied in order after ``patch``."""
     noise: Annotated[float, _at_least(0)] = 0.0
+    """Amplitude of the uniform nodal noise U[−noise, noise] at the vertices."""
     seed: Annotated[int, _at_least(0)] = 0
+    """Seed of the noise (numpy default_rng)."""
 
     def all_patches(self) -> list[BetaPatch]:
         """``patch`` (if given) followed by ``patches``."""
@@ -102,7 +114,7 @@ BetaInitial = Annotated[float | BetaField, WrapValidator(_dispatch)]
 
 
 def surface_centroid(surface) -> tuple[float, float, float]:
-    """c = ∫_Γ X dS / |Γ| on the current surface."""
+    """c = ∫_Γ X dS / area(Γ) on the current surface."""
     total = surface.integrate(surface.position)
     area = surface.area()
     return tuple(float(total[i]) / area for i in range(3))
@@ -118,7 +130,7 @@ def _logistic_step(theta, theta_r: float, w: float):
 def _noise_cf(mesh, noise: float, seed: int):
     """η: P1 GridFunction (H1 order 1 on the boundary elements) with vertex values U[−noise, noise) from
     ``numpy.random.default_rng(seed)``. The vertex DOFs of P1 are nodal values, so η is their piecewise linear
-    interpolant and |η| ≤ noise everywhere (P2 DOFs are hierarchical, not nodal: hence not drawn in P2).
+    interpolant and ‖η‖ ≤ noise everywhere (P2 DOFs are hierarchical, not nodal: hence not drawn in P2).
     P1 ⊂ P2 on the same (curved) elements, so setting β⁰ into P2 reproduces η exactly."""
     import numpy as np
 

@@ -78,7 +78,7 @@ class SurfaceBerisEdwards(OrderParameterModel):
         return -3 * p.L * (H**2 - 2 * K) - (2 * p.a + p.b * beta + 3 * p.c * beta**2)
 
     def energy_densities(self, f: Fields):
-        """U_EL + U_TH (docs/numerics.md §8): 3L/4 (|∇β|² + 3H²β² − 6Kβ²) + 3a/2 β² + b/2 β³ + 9c/8 β⁴."""
+        """U_EL + U_TH (docs/numerics.md §8): 3L/4 (‖∇β‖² + 3H²β² − 6Kβ²) + 3a/2 β² + b/2 β³ + 9c/8 β⁴."""
         p, b = self.params, f.beta
         gb = grad_s(b)
         return {

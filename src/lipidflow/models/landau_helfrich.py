@@ -81,7 +81,7 @@ def double_well(beta, varpi: float, a_hat: float):
 
 
 def lh_energy_density(beta, H, K, grad_beta_sq, p: LHParams) -> dict:
-    """eq. LH by term: 3L/4 |∇β|² + 9/4 β² (κ/2 (H − u₀(β))² − κ̄K) + f_{ϖ,â}(β), u₀ = Ĥ0 + 3/2 (H0 − Ĥ0) β.
+    """eq. LH by term: 3L/4 ‖∇β‖² + 9/4 β² (κ/2 (H − u₀(β))² − κ̄K) + f_{ϖ,â}(β), u₀ = Ĥ0 + 3/2 (H0 − Ĥ0) β.
 
     Works on numbers, numpy arrays and CoefficientFunctions (the diagnostics and the paper's figures)."""
     u0 = p.H0_hat + 1.5 * (p.H0 - p.H0_hat) * beta
@@ -201,6 +201,6 @@ class HydrodynamicSurfaceLandauHelfrich(OrderParameterModel):
                 + 3 * p.kappa_bar * K - (2 * a + b * beta + 3 * c * beta**2))
 
     def energy_densities(self, f: Fields):
-        """eq. LH: 3L/4 |∇β|² + 9/4 β² (κ/2 (H − u₀(β))² − κ̄K) + f_{ϖ,â}(β), split by term."""
+        """eq. LH: 3L/4 ‖∇β‖² + 9/4 β² (κ/2 (H − u₀(β))² − κ̄K) + f_{ϖ,â}(β), split by term."""
         gb = grad_s(f.beta)
         return lh_energy_density(f.beta, f.H, f.K, ngs.InnerProduct(gb, gb), self.params)

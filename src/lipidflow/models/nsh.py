@@ -23,7 +23,7 @@ class NSHParams(FluidParams):
 
     @property
     def upsilon_tilde(self) -> float:
-        """ν̃ = υ(1 + ξ/3)² (eq. H_R3; = υ(1 + ξβ/2)² at β = 2/3)."""
+        """υ̃ = υ(1 + ξ/3)² (eq. H_R3; = υ(1 + ξβ/2)² at β = 2/3)."""
         return self.upsilon * (1.0 + self.xi / 3.0) ** 2
 
 

@@ -100,8 +100,9 @@ def prepare_run(cfg: RunConfig, out, *, force: bool = False, resume: bool = Fals
 
 def run(cfg: RunConfig, out, *, force: bool = False, resume: bool = False, progress: bool = False,
         callbacks=()) -> Run:
-    """Run ``cfg`` into the folder ``out`` (see README "Outputs"); ``resume`` continues from its checkpoint,
-    ``force`` overwrites a non-empty folder. ``callbacks``: extra (callback, schedule) pairs.
+    """Run ``cfg`` into the folder ``out`` (its files: docs/getting-started.md; energy.csv's columns:
+    docs/models.md); ``resume`` continues from its checkpoint, ``force`` overwrites a non-empty folder.
+    ``callbacks``: extra (callback, schedule) pairs.
 
     Returns the finished :class:`Run`. Raises ConfigError (bad input, nothing written), RunFailed (outputs and
     the last good checkpoint kept, status "failed") or KeyboardInterrupt (checkpointed, status "interrupted").

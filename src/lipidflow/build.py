@@ -46,6 +46,7 @@ def build_surface(cfg: RunConfig) -> surfaces.Surface:
 
 
 def build_model(cfg: RunConfig):
+    """The registered model ``[model] name`` with the config's parameters (e.g. SurfaceNavierStokesHelfrich)."""
     return get_model(cfg.model.name)(cfg.model.params())
 
 
@@ -62,6 +63,8 @@ def available_inverse(name: str) -> str:
 
 
 def build_stepper(cfg: RunConfig, model, surface) -> ALEStepper:
+    """The time stepper of ``[time] scheme`` (ALEStepper for "euler", BDF2Stepper for "bdf2") with the linear
+    solver of ``[solver]`` and the volume constraint of ``[constraints]``."""
     sv = cfg.solver
     cls = BDF2Stepper if cfg.time.scheme == "bdf2" else ALEStepper
     inverse = available_inverse(sv.inverse)

@@ -10,14 +10,39 @@ from .files import atomic_path
 __all__ = ["plot_energy", "save_figure", "agg"]
 
 
+class _AggPlots:
+    """The few pyplot calls the package draws with, on Agg canvases outside pyplot: no display is needed and the
+    backend of the user's session (a notebook, an interactive plt.show()) is left alone."""
+
+    @staticmethod
+    def figure(**kwargs):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        fig = Figure(**kwargs)
+        FigureCanvasAgg(fig)
+        return fig
+
+    @classmethod
+    def subplots(cls, *args, figsize=None, dpi=None, **kwargs):
+        fig = cls.figure(figsize=figsize, dpi=dpi)
+        return fig, fig.subplots(*args, **kwargs)
+
+    @staticmethod
+    def rc_context(rc):
+        import matplotlib
+
+        return matplotlib.rc_context(rc)
+
+    @staticmethod
+    def close(fig=None) -> None:
+        """Nothing to do: the figure is not registered with pyplot."""
+
+
 def agg():
-    """matplotlib with the Agg canvas (no display needed); returns pyplot."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
+    """Figure factories on the Agg canvas (``figure``, ``subplots``, ``rc_context``, ``close``, as in pyplot),
+    without switching pyplot's backend."""
+    return _AggPlots
 
 
 def save_figure(fig, paths: Sequence[Path]) -> None:

@@ -70,6 +70,7 @@ sphinx_gallery_conf = {
     "examples_dirs": ["gallery"],
     "gallery_dirs": ["auto_examples"],
     "filename_pattern": r"/plot_",
+    "within_subsection_order": "lipidflow_docs.GalleryOrder",
     "abort_on_example_error": True,     # a failing example fails the build
     "only_warn_on_example_error": False,
     "download_all_examples": False,

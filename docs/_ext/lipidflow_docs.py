@@ -213,3 +213,18 @@ def _write_generated(app_) -> None:
 def setup(app_):
     app_.connect("builder-inited", _write_generated)
     return {"parallel_read_safe": True, "parallel_write_safe": True, "version": "1"}
+
+
+class GalleryOrder:
+    """sphinx-gallery's ``within_subsection_order``: the examples from the first run to the analysis of many."""
+
+    ORDER = ["plot_relaxation.py", "plot_four_models.py", "plot_sweep.py", "plot_restart.py", "plot_pandas.py"]
+
+    def __init__(self, src_dir):
+        self.src_dir = src_dir
+
+    def __call__(self, filename: str):
+        return (self.ORDER.index(filename) if filename in self.ORDER else len(self.ORDER), filename)
+
+    def __repr__(self) -> str:
+        return "GalleryOrder"

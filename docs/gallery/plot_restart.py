@@ -100,9 +100,9 @@ r = ref_a.energy
 for name, run in (("stopped by max_steps, resumed", stopped), ("finished at t = 0.1, extended", extended)):
     e = run.energy
     same = len(e) == len(r) and (e["t"] == r["t"]).all()
-    diff = (e - r).abs().max().max() if same else np.nan
+    diff = f"{(e - r).abs().max().max():.3g}" if same else "not comparable row by row"
     print(f"{name}: {len(e) - 1} steps (reference {len(r) - 1}); same step times: {same}; "
-          f"max |difference|: {diff:.3g}; final U_H {e['U_H'].iloc[-1]:.6f} (reference {r['U_H'].iloc[-1]:.6f})")
+          f"max |difference|: {diff}; final U_H {e['U_H'].iloc[-1]:.6f} (reference {r['U_H'].iloc[-1]:.6f})")
 
 # %%
 # The step sizes show where the extended run left the reference: before t = 0.1 its steps stop growing and

@@ -21,7 +21,7 @@ Resuming: a run whose ``summary.json`` says "finished" is skipped; one with a ch
 run is reported as failed and only rerun (from scratch) with ``retry_failed``.
 
 Workers: a LocalCluster of ``W`` worker processes with ``T`` threads each, every worker running one simulation
-at a time (dask resource ``lipidflow_run = 1``) with ``OMP_NUM_THREADS = MKL_NUM_THREADS = T``; or an existing
+at a time (dask resource ``lipidflow_run = 1``) with ``OMP_NUM_THREADS = MKL_NUM_THREADS = NGS_NUM_THREADS = T``; or an existing
 cluster (``--scheduler``). There, workers started with ``--resources lipidflow_run=1`` run one simulation at a
 time with all their threads; otherwise each worker thread runs one single-threaded simulation. Tasks are
 submitted with ``retries=2``; a worker that dies mid-run is replaced by its nanny and the run rescheduled

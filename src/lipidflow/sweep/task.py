@@ -135,7 +135,8 @@ def run_simulation_task(base: str, rundir: str, overrides: list[str], fresh: boo
         return {"code": 0, "reason": "", "summary": summary, "command": ""}
     cmd = run_command(base, rundir, overrides, fresh)
     threads = str(task_threads())
-    env = {**os.environ, "OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads, "OPENBLAS_NUM_THREADS": threads}
+    env = {**os.environ, "OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads, "OPENBLAS_NUM_THREADS": threads,
+           "NGS_NUM_THREADS": threads}  # NGSolve's TaskManager reads NGS_NUM_THREADS, not OMP_NUM_THREADS
     with open(logfile, "a") as log:
         log.write(f"=== attempt {datetime.now().isoformat(timespec='seconds')} on {socket.gethostname()} "
                   f"(worker pid {os.getpid()}, {threads} thread(s)): {shlex.join(cmd)}\n")

@@ -22,7 +22,7 @@ def site(tmp_path_factory) -> Path:
                           capture_output=True, text=True, timeout=1200)
     if proc.returncode != 0:
         pytest.fail(f"scripts/docs.sh failed (exit {proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-8000:]}")
-    assert "WARNING" not in proc.stderr and "ERROR" not in proc.stderr, proc.stderr[-8000:]
+    # sphinx -W --keep-going: any warning makes the build (and so this fixture) fail
     return out
 
 

@@ -7,7 +7,10 @@ import functools
 import html
 import html.parser
 import http.server
+import json
 import re
+import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -145,37 +148,18 @@ class _Keys(html.parser.HTMLParser):
 
 
 def _schema_keys() -> dict[str, object]:
-    """Every key the config accepts, with its default, walked from pydantic's JSON schema (independently of the
-    generator, which reads the field annotations)."""
-    from lipidflow.config import RunConfig, model_config_class
-    from lipidflow.models import registry
+    """Every key the config accepts, with its default, from pydantic's JSON schema walked by
+    ``schema_keys.py`` in a fresh interpreter: the registry there holds the models the docs build sees (tests in
+    this session register plugin models of their own)."""
+    proc = subprocess.run([sys.executable, str(Path(__file__).with_name("schema_keys.py"))], capture_output=True,
+                          text=True, check=True, timeout=300)
+    return json.loads(proc.stdout)
 
-    out: dict[str, object] = {}
 
-    def walk(schema, defs, prefix):
-        for name, prop in schema.get("properties", {}).items():
-            key = f"{prefix}.{name}" if prefix else name
-            out.setdefault(key, prop.get("default", "<none>"))
-            for sub in _tables_in(prop, defs):
-                walk(sub[1], defs, key + ("[]" if sub[0] else ""))
-
-    def _tables_in(prop, defs, in_list=False):
-        if "$ref" in prop:
-            yield in_list, defs[prop["$ref"].split("/")[-1]]
-        for alt in prop.get("anyOf", []):
-            yield from _tables_in(alt, defs, in_list)
-        if prop.get("type") == "array" and "items" in prop:
-            yield from _tables_in(prop["items"], defs, True)
-
-    full = RunConfig.model_json_schema()
-    for section, ref in full["properties"].items():
-        if section == "model":
-            continue
-        walk(full["$defs"][ref["$ref"].split("/")[-1]] if "$ref" in ref else ref, full["$defs"], section)
-    for name in registry():
-        s = model_config_class(name).model_json_schema()
-        walk(s, s.get("$defs", {}), "model")
-    return out
+def _model_schemas() -> dict[str, dict]:
+    proc = subprocess.run([sys.executable, str(Path(__file__).with_name("schema_keys.py")), "--models"],
+                          capture_output=True, text=True, check=True, timeout=300)
+    return json.loads(proc.stdout)
 
 
 def test_config_reference_lists_exactly_the_schema(site: Path):
@@ -195,9 +179,6 @@ def _shown(default) -> str:
 
 def test_config_reference_defaults_match_the_schema(site: Path):
     """Each key's default on the page is the schema's; a model parameter has one row per model declaring it."""
-    from lipidflow.config import model_config_class
-    from lipidflow.models import registry
-
     text = (site / "reference" / "config.html").read_text()
     rows = re.findall(r"<tr[^>]*>\s*<td[^>]*><p><code[^>]*><span class=\"pre\">([^<]+)</span></code></p></td>(.*?)</tr>",
                       text, re.S)
@@ -212,8 +193,8 @@ def test_config_reference_defaults_match_the_schema(site: Path):
         (row,) = cells[key]
         assert row[1] in (_shown(default), repr(default)), (key, row[1], default)
         checked += 1
-    for name in registry():
-        for key, prop in model_config_class(name).model_json_schema()["properties"].items():
+    for name, schema in _model_schemas().items():
+        for key, prop in schema["properties"].items():
             if key == "name":
                 continue
             shown = {r[2] for r in cells[f"model.{key}"]}      # key | symbol | type | default | …

@@ -25,7 +25,39 @@ __all__ = ["run", "open_run", "Run", "prepare_run", "check_config"]
 
 
 class Run:
-    """A run folder, read lazily: ``energy``, ``timings`` (pandas DataFrames), ``summary``, ``config``."""
+    """A run folder, read lazily: ``energy``, ``timings`` (pandas DataFrames), ``summary``, ``config``.
+
+    Nothing is read when the object is made. ``summary``, ``status``, ``energy`` and ``timings`` read their file
+    on every access (so they follow a run that is still going); ``config`` is read once and cached. The run may
+    be finished or not.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The run folder.
+
+    Attributes
+    ----------
+    dir : lipidflow.io.rundir.RunDir
+        The folder, with its readers (``RunDir(path)``).
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` is not an existing folder.
+
+    See Also
+    --------
+    open_run : The same, as a function.
+
+    Examples
+    --------
+    >>> import lipidflow
+    >>> run = lipidflow.open_run("runs/x")
+    >>> run.status
+    'finished'
+    >>> U_H = run.energy["U_H"]      # a pandas Series, one value per logged step
+    """
 
     def __init__(self, path):
         self.dir = RunDir(path)
@@ -34,6 +66,7 @@ class Run:
 
     @property
     def path(self) -> Path:
+        """The run folder (a :class:`pathlib.Path`)."""
         return self.dir.path
 
     def __repr__(self):
@@ -41,32 +74,51 @@ class Run:
 
     @property
     def summary(self) -> dict:
+        """The dict of summary.json, read on every access ({} if it is missing or unreadable)."""
         return self.dir.summary()
 
     @property
     def status(self) -> str | None:
+        """The status in summary.json: "running", "finished", "failed" or "interrupted" (None without one)."""
         return self.dir.status
 
     @cached_property
     def config(self) -> RunConfig:
+        """The :class:`~lipidflow.config.RunConfig` of config.toml, read and validated at the first access."""
         return parse_config(self.dir.config_dict(), str(self.dir / "config.toml"))
 
     @property
     def energy(self):
+        """The pandas DataFrame of energy.csv (one row per logged step), read on every access."""
         import pandas as pd
 
         return pd.read_csv(self.dir / "energy.csv")
 
     @property
     def timings(self):
+        """The pandas DataFrame of timings.csv (the time spent in each step), read on every access."""
         import pandas as pd
 
         return pd.read_csv(self.dir / "timings.csv")
 
 
 def check_config(cfg: RunConfig) -> None:
-    """What ``lipidflow check`` checks beyond the schema: a ``surface.shape = "file"`` mesh must be readable as a
-    closed, manifold, orientable triangulation (ConfigError naming the file otherwise)."""
+    """Check what ``lipidflow check`` checks beyond the schema.
+
+    A ``surface.shape = "file"`` mesh must be readable as a closed, manifold, orientable triangulation; other
+    shapes need no check.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+        A validated configuration (:func:`~lipidflow.config.load_config`).
+
+    Raises
+    ------
+    ConfigError
+        If the mesh file of ``surface.path`` cannot be read or is not such a triangulation (the message starts
+        with ``surface.path:`` and names the file).
+    """
     if cfg.surface.shape != "file":
         return
     from .geometry.meshfile import SurfaceFileError, read_triangulation
@@ -78,14 +130,71 @@ def check_config(cfg: RunConfig) -> None:
 
 
 def open_run(path) -> Run:
-    """The run in folder ``path`` (finished or not)."""
+    """Open the run in folder ``path`` (finished or not).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The run folder.
+
+    Returns
+    -------
+    Run
+        The run, read lazily.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` is not an existing folder.
+
+    Examples
+    --------
+    >>> import lipidflow
+    >>> run = lipidflow.open_run("runs/x")
+    >>> run.summary["status"]
+    'finished'
+    """
     return Run(path)
 
 
 def prepare_run(cfg: RunConfig, out, *, force: bool = False, resume: bool = False, progress: bool = False,
                 callbacks=()):
-    """Check the folder, build the Simulation (nothing written yet), then empty the folder (``force``) and write
-    the resolved config. Returns the Simulation; raises ConfigError (nothing written) for bad input."""
+    """Check the folder, build the Simulation, prepare the folder and write the resolved config.
+
+    The order is: check that ``out`` may be written (empty, ``force`` or ``resume``); build the
+    :class:`~lipidflow.loop.simulation.Simulation` of ``cfg`` with the writers into ``out``
+    (:func:`~lipidflow.build.build_simulation`; nothing written yet); then, for a new run, empty (``force``) or
+    create the folder, and write the resolved config.toml (:func:`~lipidflow.config.dump_config`; for
+    ``resume`` it replaces the folder's). What :func:`run` and ``lipidflow run`` use; call ``sim.run()`` next.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+        The validated configuration.
+    out : str or os.PathLike
+        The run folder (created if missing).
+    force : bool, default False
+        Accept a non-empty folder: its content is deleted.
+    resume : bool, default False
+        Continue from the checkpoint in ``out``, which must have been written by the same config.
+    progress : bool, default False
+        Add a progress bar on stderr.
+    callbacks : iterable of (callback, schedule) pairs, default ()
+        Extra callbacks, registered as by :func:`~lipidflow.build.build_simulation`.
+
+    Returns
+    -------
+    Simulation
+        The initialised (or restored) simulation, not yet run.
+
+    Raises
+    ------
+    ConfigError
+        For bad input, with nothing written: the folder cannot be used (exists and is not a folder, is not
+        empty without ``force``, has no checkpoint for ``resume``, ``force`` together with ``resume``), its
+        checkpoint is unreadable or was written by another config, the mesh file is unreadable, or
+        ``[constraints]`` asks for a deflation that the initial surface cannot do.
+    """
     rundir = RunDir(out)
     try:
         rundir.check_writable(force=force, resume=resume)
@@ -100,12 +209,50 @@ def prepare_run(cfg: RunConfig, out, *, force: bool = False, resume: bool = Fals
 
 def run(cfg: RunConfig, out, *, force: bool = False, resume: bool = False, progress: bool = False,
         callbacks=()) -> Run:
-    """Run ``cfg`` into the folder ``out`` (its files: docs/getting-started.md; energy.csv's columns:
-    docs/models.md); ``resume`` continues from its checkpoint, ``force`` overwrites a non-empty folder.
-    ``callbacks``: extra (callback, schedule) pairs.
+    """Run ``cfg`` into the folder ``out`` and return the finished run.
 
-    Returns the finished :class:`Run`. Raises ConfigError (bad input, nothing written), RunFailed (outputs and
-    the last good checkpoint kept, status "failed") or KeyboardInterrupt (checkpointed, status "interrupted").
+    The folder's files are described in docs/getting-started.md, the columns of energy.csv in docs/models.md.
+    This is :func:`prepare_run` followed by ``Simulation.run()``.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+        The validated configuration (:func:`~lipidflow.config.load_config`,
+        :func:`~lipidflow.config.parse_config`).
+    out : str or os.PathLike
+        The run folder: absent or empty for a new run (created if missing).
+    force : bool, default False
+        Overwrite a non-empty folder (its content is deleted first).
+    resume : bool, default False
+        Continue from the folder's checkpoint (written by the same config). Not with ``force``.
+    progress : bool, default False
+        Show a progress bar on stderr.
+    callbacks : iterable of (callback, schedule) pairs, default ()
+        Extra callbacks: each a :class:`~lipidflow.loop.callbacks.Callback` or a function ``fn(sim)``, with its
+        schedule (None: every step); registered as by :func:`~lipidflow.build.build_simulation`.
+
+    Returns
+    -------
+    Run
+        The finished run in ``out``.
+
+    Raises
+    ------
+    ConfigError
+        Bad input; nothing written (see :func:`prepare_run`).
+    RunFailed
+        A numerical failure: the outputs and the last good checkpoint are kept, status "failed".
+    KeyboardInterrupt
+        SIGINT/SIGTERM or ``sim.request_stop``: checkpointed, status "interrupted" (continue with
+        ``resume=True``).
+
+    Examples
+    --------
+    >>> import lipidflow
+    >>> cfg = lipidflow.load_config("examples/nsh_sym_demo.toml", overrides={"time.t_end": 1.0})
+    >>> run = lipidflow.run(cfg, out="runs/x")
+    >>> run.status
+    'finished'
     """
     prepare_run(cfg, out, force=force, resume=resume, progress=progress, callbacks=callbacks).run()
     return Run(out)

@@ -30,7 +30,26 @@ SUMMARY_EVERY = 50  # steps between "running" summary.json updates
 
 
 def build_surface(cfg: RunConfig) -> surfaces.Surface:
-    """Γ_0 from ``[surface]`` (a bad mesh file raises ConfigError naming the file)."""
+    """Build the initial surface Γ_0 of ``[surface]``.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+        The config; its ``[surface]`` table is used.
+
+    Returns
+    -------
+    Surface
+        :func:`~lipidflow.geometry.surfaces.sphere` (``radius``), :func:`~lipidflow.geometry.surfaces.ellipsoid`
+        (the semi-axes of ``axes`` or of ``reduced_volume`` and ``kind``), both of mesh size ``maxh`` with the
+        ``perturbation`` terms, or :func:`~lipidflow.geometry.surfaces.from_file` (``path``).
+
+    Raises
+    ------
+    ConfigError
+        If the mesh file of ``surface.path`` is missing, unreadable or not a closed, manifold, orientable
+        triangulation (the message starts with ``surface.path:`` and names the file).
+    """
     sc = cfg.surface
     pert = [surfaces.Perturbation(p.l, p.m, p.amplitude) for p in sc.perturbation]
     if sc.shape == "sphere":
@@ -46,7 +65,20 @@ def build_surface(cfg: RunConfig) -> surfaces.Surface:
 
 
 def build_model(cfg: RunConfig):
-    """The registered model ``[model] name`` with the config's parameters (e.g. SurfaceNavierStokesHelfrich)."""
+    """Build the registered model ``[model] name`` with the config's parameters.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+        The config; its ``[model]`` table is used.
+
+    Returns
+    -------
+    Model
+        An instance of the registered class (e.g.
+        :class:`~lipidflow.models.nsh.SurfaceNavierStokesHelfrich` for ``name = "nsh"``) with the model's
+        ``Params`` of the table's values.
+    """
     return get_model(cfg.model.name)(cfg.model.params())
 
 
@@ -63,8 +95,37 @@ def available_inverse(name: str) -> str:
 
 
 def build_stepper(cfg: RunConfig, model, surface) -> ALEStepper:
-    """The time stepper of ``[time] scheme`` (ALEStepper for "euler", BDF2Stepper for "bdf2") with the linear
-    solver of ``[solver]`` and the volume constraint of ``[constraints]``."""
+    """Build the time stepper of ``[time] scheme`` for ``model`` on ``surface``.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+        The config: ``time.scheme`` and ``time.dt``, the ``[solver]`` and ``[constraints]`` tables.
+    model : Model
+        The model (:func:`build_model`).
+    surface : Surface
+        The initial surface (:func:`build_surface`).
+
+    Returns
+    -------
+    ALEStepper
+        :class:`~lipidflow.timestepping.ale.ALEStepper` for ``"euler"``,
+        :class:`~lipidflow.timestepping.bdf2.BDF2Stepper` (a subclass) for ``"bdf2"``, with the step τ =
+        ``time.dt``, the linear solver of ``[solver]`` (``strategy``, ``inverse``, ``residual_tol``; for
+        ``"reuse"`` also ``krylov_tol``, ``max_iterations``, ``refactor_cost``, ``reproducible``),
+        ``area_correction``, ``beta_iterations`` and the volume constraint of ``[constraints]`` (None for
+        ``volume = "free"``).
+
+    Raises
+    ------
+    ConfigError
+        If ``constraints.reduced_volume`` asks an initial sphere (reduced volume within 1e-4 of 1) to lose
+        volume, which it cannot do at fixed area.
+
+    Notes
+    -----
+    ``solver.inverse = "pardiso"`` falls back to ``"umfpack"`` when PARDISO (MKL) cannot be loaded.
+    """
     sv = cfg.solver
     cls = BDF2Stepper if cfg.time.scheme == "bdf2" else ALEStepper
     inverse = available_inverse(sv.inverse)
@@ -138,12 +199,65 @@ _MISSING = object()
 
 def build_simulation(cfg: RunConfig, out: Path | str | None = None, *, resume: bool = False, progress: bool = False,
                      callbacks=()) -> Simulation:
-    """The Simulation of ``cfg``; with ``out``, every writer of ``[output]`` into that folder. Nothing is written
-    before ``sim.run()`` (the folder may be prepared after this: empty for a new run; for ``resume`` it must hold a
-    checkpoint of the same config).
+    """Build the Simulation of ``cfg``: surface, model, stepper, loop and, with ``out``, the writers.
 
-    ``callbacks``: extra (callback, schedule) pairs, registered after the writers of energy.csv and before the
-    checkpoint, so that their state is in it.
+    With ``out``, every writer of ``[output]`` writes into that folder (energy.csv, timings.csv, ParaView frames,
+    checkpoint.npz, summary.json, energy.png). Nothing is written before ``sim.run()``: the folder may be
+    prepared after this (empty for a new run; for ``resume`` it must hold a checkpoint of the same config).
+    Without ``out`` there are no writers and nothing is written at all.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+        The validated configuration.
+    out : str or os.PathLike, optional
+        The run folder of the writers (None: no writers).
+    resume : bool, default False
+        Restore the state, clock and callbacks' state from the checkpoint in ``out`` (which is then required)
+        instead of initialising from ``[initial]``.
+    progress : bool, default False
+        Add a progress bar on stderr.
+    callbacks : iterable of (callback, schedule) pairs, default ()
+        Extra callbacks, each a :class:`~lipidflow.loop.callbacks.Callback` or a function ``fn(sim)`` with its
+        schedule (None: every step). They are registered after the writers of energy.csv, timings.csv and
+        ParaView and before the checkpoint, so that their state is in it.
+
+    Returns
+    -------
+    Simulation
+        Initialised from ``[initial]`` (step 0 evaluated) or, with ``resume``, restored; not yet run.
+
+    Raises
+    ------
+    ConfigError
+        If the mesh file is unreadable (:func:`build_surface`), the volume constraint cannot be met
+        (:func:`build_stepper`), or, with ``resume``, the checkpoint is unreadable or was written by a config
+        that differs in a key that determines the trajectory.
+    lipidflow.io.rundir.RunDirError
+        With ``resume``, if ``out`` has no checkpoint or is not a folder (:func:`~lipidflow.api.prepare_run`
+        checks this first and raises ConfigError).
+
+    See Also
+    --------
+    lipidflow.api.prepare_run : Also checks and prepares the folder and writes config.toml.
+
+    Notes
+    -----
+    The callbacks are registered in this order: energy.csv (``[output]`` csv cadence, and at the end of a
+    finished run), timings.csv (every step), ParaView (vtk cadence, and at the end of a finished run; none for
+    ``vtk_every = 0``), ``callbacks``, the checkpoint (checkpoint cadence), the progress bar, summary.json (at
+    the start, every 50 steps and at the end) and energy.png (at the end, if ``output.plot``).
+    ``time.on_failure = "halve_dt"`` adds the :class:`~lipidflow.loop.callbacks.HalveDt` failure policy,
+    ``time.adaptive`` the :class:`~lipidflow.loop.adaptive.AdaptiveDt` controller (with ``out``, their messages
+    go to run.log).
+
+    Examples
+    --------
+    >>> import lipidflow
+    >>> sim = lipidflow.build_simulation(lipidflow.load_config("examples/nsh_sym_demo.toml", {"time.t_end": 0.1}))
+    >>> cb = sim.add_callback(lambda s: print(s.clock.t, s.diagnostics["U_H"]), lipidflow.IterationInterval(10))
+    >>> sim.run()      # prints t and U_H every 10 steps
+    'finished'
     """
     rundir = RunDir(out) if out is not None else None
     ckpt = _resume_checkpoint(cfg, rundir) if resume else None

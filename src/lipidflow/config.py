@@ -367,8 +367,46 @@ def _model_section(model, source: str) -> ModelSection:
 
 
 def parse_config(data: dict, source: str = "config") -> RunConfig:
-    """Validate a config dict; raise ConfigError with one line on the first problem (non-finite numbers are
-    rejected by the schema: allow_inf_nan=False)."""
+    """Validate a config dict into a :class:`RunConfig`.
+
+    Parameters
+    ----------
+    data : dict
+        The tables of a config, as read from TOML or built in code (not modified). A missing ``[model]`` is the
+        default model ``name = "nsh"``; ``data["model"]`` may also be a ``ModelSection`` instance.
+    source : str, default "config"
+        What the data came from; it starts every error message.
+
+    Returns
+    -------
+    RunConfig
+        The validated, frozen config.
+
+    Raises
+    ------
+    ConfigError
+        With one line on the first problem: an unknown or missing key, a value of the wrong type or out of its
+        bounds, an unknown ``model.name``, a parameter regime the model refuses, or (``surface.shape = "file"``)
+        a ``surface.path`` that is not an existing file. Non-finite numbers are rejected by the schema
+        (``allow_inf_nan=False``).
+    lipidflow.models.registry.PluginError
+        An ImportError: a model plugin module (entry point or ``$LIPIDFLOW_MODELS``) cannot be imported.
+
+    See Also
+    --------
+    load_config : Read, override and validate a TOML file.
+
+    Notes
+    -----
+    A relative ``surface.path`` is taken as it is (relative to the working directory); :func:`load_config`
+    resolves it against the config file's folder first.
+
+    Examples
+    --------
+    >>> cfg = parse_config({"model": {"name": "be", "L": 0.1}, "time": {"t_end": 1.0}})
+    >>> cfg.model.name, cfg.time.t_end
+    ('be', 1.0)
+    """
     data = dict(data)
     data["model"] = _model_section(data.get("model", {}), source)
     try:
@@ -381,8 +419,25 @@ def parse_config(data: dict, source: str = "config") -> RunConfig:
 
 
 def read_toml(path: Path, what: str) -> dict:
-    """The table of a TOML file; ConfigError (one line, naming ``what`` and the file) if it is missing or not
-    valid TOML."""
+    """Read the table of a TOML file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The TOML file.
+    what : str
+        What the file is (e.g. ``"config file"``), for the error message.
+
+    Returns
+    -------
+    dict
+        The file's top-level table.
+
+    Raises
+    ------
+    ConfigError
+        One line naming ``what`` and the file, if it is missing (not a file) or not valid TOML (or not UTF-8).
+    """
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{what} '{path}' does not exist")
@@ -395,8 +450,35 @@ def read_toml(path: Path, what: str) -> dict:
 def load_config(path: str | Path, overrides: dict | list[str] | tuple = ()) -> RunConfig:
     """Read a TOML file, apply overrides and validate.
 
-    ``overrides``: a dict of dotted keys to values (``{"time.t_end": 1.0}``) or ``KEY=VALUE`` strings as on the
-    command line (VALUE parsed as TOML). A relative ``surface.path`` is resolved against the config file's folder.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The config file.
+    overrides : dict or list of str, default ()
+        A dict of dotted keys to values (``{"time.t_end": 1.0}``) or ``KEY=VALUE`` strings as on the command line
+        (``--set``; VALUE parsed as TOML), applied by :func:`apply_overrides` before validation.
+
+    Returns
+    -------
+    RunConfig
+        The validated config.
+
+    Raises
+    ------
+    ConfigError
+        With one line: the file is missing or not valid TOML, an override is malformed or names an unknown key,
+        or the result does not validate (:func:`parse_config`; messages start with ``config '<path>'``).
+    lipidflow.models.registry.PluginError
+        An ImportError: a model plugin module cannot be imported.
+
+    Notes
+    -----
+    A relative ``surface.path`` (also one set by an override) is resolved against the config file's folder.
+
+    Examples
+    --------
+    >>> cfg = load_config("examples/nsh_sym_demo.toml", overrides={"time.t_end": 1.0})
+    >>> cfg = load_config("examples/nsh_sym_demo.toml", ["time.t_end=1.0", "model.kappa=0.1"])
     """
     path = Path(path)
     data = read_toml(path, "config file")
@@ -415,8 +497,40 @@ def _parse_value(text: str) -> Any:
 
 
 def apply_overrides(data: dict, overrides: dict | list[str] | tuple, source: str = "config") -> dict:
-    """Apply overrides: ``{"a.b": value}`` or ``["a.b=VALUE", ...]`` (VALUE parsed as TOML, else taken as a
-    string); unknown keys are errors."""
+    """Apply overrides to a config dict; unknown keys are errors.
+
+    Parameters
+    ----------
+    data : dict
+        The config tables (not modified).
+    overrides : dict or list of str
+        ``{"a.b": value}`` (values used as given) or ``["a.b=VALUE", ...]`` (VALUE parsed as TOML, else taken as
+        a string, e.g. ``model.immobility=material``).
+    source : str, default "config"
+        Not used: the messages name the override (``override '…'`` for a dict, ``--set '…'`` for strings).
+
+    Returns
+    -------
+    dict
+        A deep copy of ``data`` with the overrides applied, in order (not validated: see :func:`parse_config`).
+
+    Raises
+    ------
+    ConfigError
+        If a string has no ``=``; a key is not ``table.key`` with a known table (``surface``, ``model``,
+        ``initial``, ``time``, ``output``, ``solver``, ``constraints``) and one of its keys (for ``model``: a key
+        of the named model); or the key's table in ``data`` is not a table.
+
+    Notes
+    -----
+    A ``model.*`` key must be a parameter of the model named in the data at that point (``"nsh"`` without a
+    name): put ``model.name`` first when changing the model.
+
+    Examples
+    --------
+    >>> apply_overrides({"time": {"dt": 1e-3}}, ["time.dt=5e-3", "model.name=be", "model.L=0.2"])
+    {'time': {'dt': 0.005}, 'model': {'name': 'be', 'L': 0.2}}
+    """
     data = copy.deepcopy(data)
     label = "--set"
     if isinstance(overrides, dict):
@@ -459,7 +573,19 @@ def _known_key(parts: list[str], data: dict) -> bool:
 
 
 def dump_config(cfg: RunConfig) -> str:
-    """The resolved config as TOML, with the package version."""
+    """Write the resolved config as TOML, with the package version.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+        The config.
+
+    Returns
+    -------
+    str
+        TOML text of every key (defaults included, unset optional keys left out), with
+        ``[meta] lipidflow_version`` set to this package's version; :func:`parse_config` reads it back.
+    """
     data = cfg.model_dump(exclude_none=True)
     data["meta"] = {"lipidflow_version": __version__}
     return tomli_w.dumps(data)

@@ -57,7 +57,29 @@ def spheroid_axes(v: float, kind: str, radius: float = 1.0) -> tuple[float, floa
 
 @dataclass(frozen=True)
 class Perturbation:
-    """Radial perturbation ``amplitude * Y_lm(x̂)`` (real orthonormal harmonic)."""
+    """Radial perturbation ``amplitude * Y_lm(x̂)`` (real orthonormal harmonic).
+
+    One term A_lm Y_lm of r = R + Σ A_lm Y_lm(x̂), for :func:`sphere` and :func:`ellipsoid` (``[surface]
+    perturbation`` in a config).
+
+    Parameters
+    ----------
+    l : int
+        Degree l ≥ 0.
+    m : int
+        Order m, ``abs(m)`` ≤ l (m < 0: the sine harmonics).
+    amplitude : float
+        Coefficient A_lm.
+
+    Notes
+    -----
+    Not checked here: :func:`sphere` and :func:`ellipsoid` raise ValueError for l < 0 or ``abs(m)`` > l.
+    Real orthonormal harmonics: paper Sec. "Numerical realization", docs/numerics.md I7.
+
+    Examples
+    --------
+    >>> surface = sphere(1.0, 0.3, [Perturbation(5, 3, 0.5)])
+    """
 
     l: int
     m: int
@@ -68,15 +90,27 @@ class Perturbation:
 class Surface:
     """A closed surface Γ_h: the reference mesh plus a total P2 displacement (``mesh.SetDeformation``).
 
-    Attributes
+    Made by :func:`sphere`, :func:`ellipsoid` or :func:`from_file` (which set the displacement and the
+    orientation); the stepper moves it with :meth:`move`. Its geometry (``normal``, ``projection``,
+    ``shape_operator``, ``position``) consists of elementwise CoefficientFunctions on the current surface.
+
+    Parameters
     ----------
     mesh : ngsolve.Mesh
         Pure surface mesh (only boundary elements).
     displacement : ngsolve.GridFunction
         Total displacement X − X_ref in ``VectorH1(order=2)``; it is the mesh's active deformation,
         so every integral, ``x, y, z`` and ``specialcf`` are on the current surface.
-    orientation : float
+    orientation : float, default 1.0
         +1 or −1, so that ``orientation * specialcf.normal(3)`` is the outward normal ν.
+    name : str, default "surface"
+        What made it (``"sphere"``, ``"ellipsoid"``, ``"file"``).
+    meta : dict, optional
+        Its construction parameters (e.g. ``radius`` and ``maxh``); default {}.
+
+    Notes
+    -----
+    A dataclass: the parameters are its attributes.
     """
 
     mesh: ngs.Mesh
@@ -193,7 +227,38 @@ def min_radial_extent(axes: Sequence[float], perturbation: Sequence, n: int = 20
 def sphere(radius: float = 1.0, maxh: float = 0.15, perturbation: Sequence[Perturbation] = ()) -> Surface:
     """Sphere r = R + Σ A_lm Y_lm(x̂) (real orthonormal Y_lm; paper Sec. "Numerical realization", I7).
 
-    ``maxh`` is the target mesh size on the sphere of radius R.
+    A netgen mesh of the unit sphere, curved to P2, mapped to x̂ ↦ (R + Σ A_lm Y_lm(x̂)) x̂: the map minus the
+    reference position is set (NGSolve ``Set``) into the P2 displacement.
+
+    Parameters
+    ----------
+    radius : float, default 1.0
+        R.
+    maxh : float, default 0.15
+        The target mesh size on the sphere of radius R.
+    perturbation : sequence of Perturbation, default ()
+        The terms A_lm Y_lm(x̂) (objects with ``l``, ``m``, ``amplitude``).
+
+    Returns
+    -------
+    Surface
+        Named ``"sphere"``, with ``meta = {"radius": radius, "maxh": maxh}``, oriented so that ∫ X·ν dS > 0.
+
+    Raises
+    ------
+    ValueError
+        If a term has l < 0 or ``abs(m)`` > l.
+
+    Notes
+    -----
+    The perturbed radius is not checked here (the config layer refuses amplitudes that fold the surface).
+    The typo resolution of the paper's harmonics: docs/numerics.md §11, I7.
+
+    Examples
+    --------
+    >>> surface = sphere(1.0, 0.3, [Perturbation(5, 3, 0.5)])
+    >>> surface.name, surface.orientation
+    ('sphere', 1.0)
     """
     mesh = unit_sphere_mesh(maxh / radius)
     target = _radial_map((radius,) * 3, perturbation)
@@ -201,13 +266,58 @@ def sphere(radius: float = 1.0, maxh: float = 0.15, perturbation: Sequence[Pertu
 
 
 def ellipsoid(axes: Sequence[float], maxh: float = 0.15, perturbation: Sequence[Perturbation] = ()) -> Surface:
-    """Ellipsoid with semi-axes (a, b, c): x̂ ↦ (a x̂₁, b x̂₂, c x̂₃) + Σ A Y(x̂) x̂ of a unit-sphere mesh."""
+    """Ellipsoid with semi-axes (a, b, c): x̂ ↦ (a x̂₁, b x̂₂, c x̂₃) + Σ A Y(x̂) x̂ of a unit-sphere mesh.
+
+    Parameters
+    ----------
+    axes : sequence of float
+        The semi-axes (a, b, c) along x, y, z.
+    maxh : float, default 0.15
+        The target mesh size at the scale of the largest semi-axis (the unit-sphere mesh has ``maxh / max(axes)``).
+    perturbation : sequence of Perturbation, default ()
+        The terms A_lm Y_lm(x̂), added along x̂.
+
+    Returns
+    -------
+    Surface
+        Named ``"ellipsoid"``, with ``meta = {"axes": list(axes), "maxh": maxh}``, oriented so that
+        ∫ X·ν dS > 0.
+
+    Raises
+    ------
+    ValueError
+        If a term has l < 0 or ``abs(m)`` > l.
+
+    Examples
+    --------
+    >>> surface = ellipsoid((1.2, 1.0, 0.8), maxh=0.2)
+    """
     mesh = unit_sphere_mesh(maxh / max(axes))
     return _attach(mesh, _radial_map(axes, perturbation), "ellipsoid", {"axes": list(axes), "maxh": maxh})
 
 
 def from_file(path: str | Path) -> Surface:
-    """Closed triangulated surface read with meshio (checked closed, manifold, orientable); flat P1 geometry."""
+    """Closed triangulated surface read with meshio (checked closed, manifold, orientable); flat P1 geometry.
+
+    The triangles are oriented with outward normals; the surface starts with zero displacement (flat
+    triangles, not curved to P2).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A mesh file in a format meshio reads (STL, OBJ, PLY, OFF, VTK/VTU, Gmsh ``.msh``, …).
+
+    Returns
+    -------
+    Surface
+        Named ``"file"``, with ``meta = {"path": str(path)}``, oriented so that ∫ X·ν dS > 0.
+
+    Raises
+    ------
+    lipidflow.geometry.triangulation.SurfaceFileError
+        If the file is missing, unreadable or not a single closed, orientable, manifold triangulated surface
+        (a one-line message starting with the file name).
+    """
     from .meshfile import mesh_from_file
 
     mesh = mesh_from_file(path)

@@ -10,18 +10,58 @@ __all__ = ["AdaptiveDt"]
 
 
 class AdaptiveDt(Callback):
-    """Accept a step if its estimated local error ``err`` (the stepper's ``local_error``, a relative RMS error)
-    is ≤ ``tol``, else recompute it from its start; either way the next τ is
+    """Error-controlled step sizes: accept a step if its estimated local error is ≤ ``tol``, else recompute it.
+
+    ``err`` is the stepper's ``local_error`` (a relative RMS error). A step with err ≤ ``tol`` is accepted,
+    otherwise it is recomputed from its start; either way the next τ is::
 
         τ_new = τ · min(grow, max(shrink, safety · (tol/err)^{1/(k+1)})),   clipped to [dt_min, dt_max],
 
-    k the order of the scheme, and shortened so that t_end is hit without a sliver step. A step at dt_min is
-    accepted whatever its error (reported as ``dt_min_accepts``). So is a retry whose estimate fell by less than
-    (τ_retry/τ)^{(k+1)/2} (half the order) from the rejected attempt's (``stalled_accepts``): the estimate then has a
-    part that does not shrink with τ, which more rejections cannot remove (measured: the area feedback of BDF2,
-    (α₀A₀ + α₁Aⁿ + α₂Aⁿ⁻¹)/(τÃ), puts a term ∝ area drift/τ into V, whose Milne estimate then tends to a constant
-    as τ → 0; without this rule it drove τ to dt_min; docs/numerics.md §15.3). While the history is too short
-    for an estimate (the first k steps) τ stays as given.
+    k the order of the scheme, and shortened so that t_end is hit without a sliver step (equal steps to t_end).
+    Passed as ``Simulation(..., controller=)``, which switches the stepper's error estimate on
+    (``time.adaptive = true``).
+
+    Parameters
+    ----------
+    tol : float
+        The relative RMS local error allowed per step (``time.tol``).
+    dt_min, dt_max : float
+        The bounds of τ (``time.dt_min``, ``time.dt_max``).
+    order : int
+        The order k of the scheme (the stepper's ``order``: 1 Euler, 2 BDF2).
+    safety : float, default 0.9
+        Safety factor of the proposal; a retry is also at most ``safety`` · τ.
+    grow : float, default 2.0
+        Largest factor by which τ may grow in one step (also the factor for err = 0).
+    shrink : float, default 0.2
+        Smallest factor by which τ may shrink in one step.
+    log : callable, optional
+        ``log(message)`` for the steps accepted above ``tol`` (None: not logged).
+
+    Attributes
+    ----------
+    rejected : int
+        Rejected attempts (``rejected_steps`` in summary.json).
+    dt_min_accepts : int
+        Steps accepted at dt_min above ``tol``.
+    stalled_accepts : int
+        Retries accepted above ``tol`` because their estimate stalled.
+
+    Notes
+    -----
+    A step at dt_min is accepted whatever its error (reported as ``dt_min_accepts``). So is a retry whose
+    estimate fell by less than (τ_retry/τ)^{(k+1)/2} (half the order) from the rejected attempt's
+    (``stalled_accepts``): the estimate then has a part that does not shrink with τ, which more rejections
+    cannot remove (measured: the area feedback of BDF2, (α₀A₀ + α₁Aⁿ + α₂Aⁿ⁻¹)/(τÃ), puts a term ∝ area drift/τ
+    into V, whose Milne estimate then tends to a constant as τ → 0; without this rule it drove τ to dt_min;
+    docs/numerics.md §15.3). While the history is too short for an estimate (the first k steps) τ stays as
+    given, apart from the shortening at t_end.
+
+    Examples
+    --------
+    >>> stepper = BDF2Stepper(model, surface, dt=1e-3)
+    >>> controller = AdaptiveDt(tol=1e-3, dt_min=1e-7, dt_max=0.1, order=stepper.order)
+    >>> sim = Simulation(model, surface, stepper, t_end=1.0, controller=controller)
     """
 
     def __init__(self, tol: float, dt_min: float, dt_max: float, order: int, *, safety: float = 0.9,
@@ -41,8 +81,22 @@ class AdaptiveDt(Callback):
         return min(self.dt_max, max(self.dt_min, tau * min(self.grow, max(self.shrink, fac))))
 
     def judge(self, sim, snapshot) -> bool:
-        """After an attempted step: True to accept it (τ of the next step set), False after restoring
-        ``snapshot`` and setting a smaller τ for the retry."""
+        """Judge an attempted step: accept it, or restore its start for a retry with a smaller τ.
+
+        Parameters
+        ----------
+        sim : Simulation
+            The simulation, after the attempt (``sim.stepper.local_error`` its estimate; ``sim.clock`` still
+            at its start).
+        snapshot : dict
+            The stepper's ``state_arrays()`` from before the attempt.
+
+        Returns
+        -------
+        bool
+            True to accept it (τ of the next step set), False after restoring ``snapshot`` and setting a smaller
+            τ for the retry, min(τ_new, safety · τ).
+        """
         st = sim.stepper
         tau = st.dt
         err = st.local_error
@@ -72,14 +126,35 @@ class AdaptiveDt(Callback):
         return True
 
     def checkpoint_meta(self) -> dict:
+        """The counters for a checkpoint.
+
+        Returns
+        -------
+        dict
+            The same as :meth:`summary_items`.
+        """
         return self.summary_items()
 
     def restore(self, meta: dict) -> None:
+        """Take the counters back from a checkpoint.
+
+        Parameters
+        ----------
+        meta : dict
+            The checkpoint metadata; a missing counter is 0.
+        """
         self.rejected = int(meta.get("rejected_steps", 0))
         self.dt_min_accepts = int(meta.get("dt_min_accepts", 0))
         self.stalled_accepts = int(meta.get("stalled_accepts", 0))
         self._attempt = None
 
     def summary_items(self) -> dict:
+        """The counters for summary.json.
+
+        Returns
+        -------
+        dict
+            ``rejected_steps``, ``dt_min_accepts`` and ``stalled_accepts``.
+        """
         return {"rejected_steps": self.rejected, "dt_min_accepts": self.dt_min_accepts,
                 "stalled_accepts": self.stalled_accepts}

@@ -13,26 +13,103 @@ class RunFailed(RuntimeError):
 
 
 class Callback:
-    """Something the loop calls after accepted steps (when its schedule fires), with hooks at the start and
-    finish of a run. ``checkpoint_meta``/``restore`` carry its own state through a checkpoint (flat JSON keys);
-    ``summary_items`` adds to summary.json."""
+    """Something the loop calls after accepted steps (when its schedule fires), with start and finish hooks.
+
+    ``checkpoint_meta``/``restore`` carry its own state through a checkpoint (flat JSON keys);
+    ``summary_items`` adds to summary.json. Subclass it and override the hooks needed; every hook of the base
+    class does nothing. A plain function ``fn(sim)`` passed to
+    :meth:`~lipidflow.loop.simulation.Simulation.add_callback` is wrapped in a :class:`FunctionCallback`.
+
+    Notes
+    -----
+    The hooks, as :class:`~lipidflow.loop.simulation.Simulation` calls them:
+
+    - ``start(sim)``: when :meth:`~lipidflow.loop.simulation.Simulation.run` starts (or resumes), before the
+      first step;
+    - ``__call__(sim)``: after an accepted step when the callback's schedule fires (and at the end of a
+      finished run for one registered with ``final=True`` that did not act at the last step);
+    - ``finish(sim, status)``: when the run ends, whatever its status;
+    - ``checkpoint_meta()`` / ``restore(meta)``: the callback's state in and out of a checkpoint;
+    - ``summary_items()``: entries of summary.json at the end.
+
+    Examples
+    --------
+    >>> class MinUH(Callback):
+    ...     def __init__(self):
+    ...         self.U_min = float("inf")
+    ...     def __call__(self, sim):
+    ...         self.U_min = min(self.U_min, sim.diagnostics["U_H"])
+    ...     def checkpoint_meta(self):
+    ...         return {"U_H_min": self.U_min}
+    ...     def restore(self, meta):
+    ...         self.U_min = meta.get("U_H_min", self.U_min)
+    ...     def summary_items(self):
+    ...         return {"U_H_min": self.U_min}
+    >>> cb = sim.add_callback(MinUH())        # every step
+    """
 
     def start(self, sim) -> None:
+        """Called when :meth:`~lipidflow.loop.simulation.Simulation.run` starts (or resumes), before the first step.
+
+        Parameters
+        ----------
+        sim : Simulation
+            The simulation (its initial or restored state).
+        """
         pass
 
     def __call__(self, sim) -> None:
+        """Called after an accepted step when the schedule fires (and at the end for ``final`` callbacks).
+
+        Parameters
+        ----------
+        sim : Simulation
+            The simulation, after the step (``sim.clock``, ``sim.diagnostics``, ``sim.row`` are up to date).
+        """
         pass
 
     def finish(self, sim, status: str) -> None:
+        """Called when the run ends, whatever its status.
+
+        Parameters
+        ----------
+        sim : Simulation
+            The simulation.
+        status : str
+            "finished", "failed" or "interrupted" (still "running" if another exception ended the run).
+        """
         pass
 
     def checkpoint_meta(self) -> dict:
+        """The callback's own state for a checkpoint.
+
+        Returns
+        -------
+        dict
+            Flat JSON-serialisable keys, merged with those of the other parts into one dict (pick unique keys).
+            The base class returns {}.
+        """
         return {}
 
     def restore(self, meta: dict) -> None:
+        """Take the callback's state back from a checkpoint.
+
+        Parameters
+        ----------
+        meta : dict
+            The whole checkpoint metadata (:meth:`~lipidflow.loop.simulation.Simulation.checkpoint_meta`),
+            with this callback's keys among the others'.
+        """
         pass
 
     def summary_items(self) -> dict:
+        """Entries to add to summary.json at the end of the run.
+
+        Returns
+        -------
+        dict
+            Keys and JSON-serialisable values. The base class returns {}.
+        """
         return {}
 
 

@@ -20,7 +20,23 @@ class Schedule:
 
 
 class IterationInterval(Schedule):
-    """After every ``interval``-th step (step number divisible by it); 0 = never."""
+    """After every ``interval``-th step (step number divisible by it); 0 = never.
+
+    Parameters
+    ----------
+    interval : int
+        Steps between firings: it fires after the steps whose number (``sim.clock.step``, counted from 0 at
+        the initial state, also on resume) is a multiple of ``interval``; 1 = every step, 0 = never.
+
+    Raises
+    ------
+    ValueError
+        If ``interval`` < 0.
+
+    Examples
+    --------
+    >>> cb = sim.add_callback(lambda s: print(s.clock.step), IterationInterval(10))   # steps 10, 20, …
+    """
 
     def __init__(self, interval: int):
         if interval < 0:
@@ -35,7 +51,30 @@ class IterationInterval(Schedule):
 
 
 class TimeInterval(Schedule):
-    """At the first step with t ≥ k·``interval`` for each k = 1, 2, … (k counted from t = 0, also on resume)."""
+    """At the first step with t ≥ k·``interval`` for each k = 1, 2, … (k counted from t = 0, also on resume).
+
+    The output therefore does not depend on the step sizes; they decide only how close to each multiple it
+    lands. A step past several multiples fires once.
+
+    Parameters
+    ----------
+    interval : float
+        Simulated time between firings.
+
+    Raises
+    ------
+    ValueError
+        Unless ``interval`` > 0.
+
+    Notes
+    -----
+    t ≥ k·``interval`` is tested to a relative 1e-12 (and an absolute 1e-14), so that a step that lands on the
+    multiple up to round-off fires. On resume the next multiple after the current t is the next firing.
+
+    Examples
+    --------
+    >>> cb = sim.add_callback(lambda s: print(s.clock.t), TimeInterval(0.1))   # first steps at or past 0.1, 0.2, …
+    """
 
     def __init__(self, interval: float):
         if not interval > 0:
@@ -59,7 +98,19 @@ class TimeInterval(Schedule):
 
 
 class WallTimeInterval(Schedule):
-    """After the first step at least ``seconds`` of wall time after the previous firing (or the start)."""
+    """After the first step at least ``seconds`` of wall time after the previous firing (or the start).
+
+    Parameters
+    ----------
+    seconds : float
+        Wall time between firings, in seconds. The clock starts at the construction and again at the start of
+        the run.
+
+    Raises
+    ------
+    ValueError
+        Unless ``seconds`` > 0.
+    """
 
     def __init__(self, seconds: float):
         if not seconds > 0:

@@ -48,10 +48,67 @@ class _Entry:
 class Simulation:
     """Steps ``stepper`` to ``t_end`` (or ``max_steps``) with failure checks, a failure policy and callbacks.
 
-    ``checks`` are functions ``check(sim, diagnostics) -> message | None`` applied after each step before it is
-    accepted (default: finite values, no inverted element, min angle ≥ ``min_angle_deg``); a failed check or a
-    failed solve raises :class:`RunFailed` unless ``failure_policy`` (e.g.
-    :class:`~lipidflow.loop.callbacks.HalveDt`) restores the state and retries the step.
+    The ``checks`` run after each step before it is accepted; a failed check or a failed solve raises
+    :class:`RunFailed` unless ``failure_policy`` restores the state and retries the step. After every accepted
+    step the simulation has ``diagnostics``, ``row`` and ``timings``; then each registered callback whose
+    schedule fires is called with the simulation (in the order of registration).
+    :func:`~lipidflow.build.build_simulation` builds one from a config; by hand, make the model, the surface
+    and the stepper, then :meth:`initialize` (or :meth:`restore`), :meth:`add_callback` and :meth:`run` (or
+    :meth:`step`).
+
+    Parameters
+    ----------
+    model : Model
+        The model the stepper advances.
+    surface : Surface
+        The evolving surface the stepper moves.
+    stepper : ALEStepper
+        The time stepper (:class:`~lipidflow.timestepping.ale.ALEStepper` or
+        :class:`~lipidflow.timestepping.bdf2.BDF2Stepper`); its τ is the first step.
+    t_end : float
+        End time of the run (keyword-only, as all the following).
+    max_steps : int, optional
+        Cap on the number of accepted steps (None: no cap).
+    min_angle_deg : float, default 1.0
+        The mesh-quality bound of the default checks: a smaller element angle (degrees) fails the step.
+    checks : list of callable, optional
+        Functions ``check(sim, diagnostics) -> message | None`` applied after each step before it is accepted;
+        a message fails the step. Default (None): finite values, no inverted element, min angle ≥
+        ``min_angle_deg``.
+    failure_policy : optional
+        What to do with a failed step, e.g. :class:`~lipidflow.loop.callbacks.HalveDt`: its
+        ``retry(sim, exc, snapshot)`` restores the state and returns True to retry (None: the failure stands).
+    controller : optional
+        A step-size controller, e.g. :class:`~lipidflow.loop.adaptive.AdaptiveDt`: its ``judge(sim, snapshot)``
+        accepts or rejects each step by its local error. It switches the stepper's error estimate on.
+
+    Attributes
+    ----------
+    clock : Clock
+        Steps taken, simulated time t and the τ of the next step.
+    state : lipidflow.discretization.state.State
+        The stepper's fields at the current time (``V``, ``H``, ``p``, ``fields["beta"]``, …).
+    diagnostics : dict
+        The diagnostics of the current state (:func:`~lipidflow.diagnostics.energies.evaluate`: energies,
+        dissipation, area, volume, mesh quality, field statistics).
+    row : dict
+        The energy.csv row of the last accepted step (of step 0 after :meth:`initialize`).
+    timings : dict
+        The timings.csv row of the last accepted step.
+    status : str
+        "new", "running", "finished", "failed" or "interrupted".
+    message : str
+        Why the run failed or was interrupted ("" otherwise).
+    resumed_from : int or None
+        The step restored from a checkpoint (None for a new run).
+
+    Examples
+    --------
+    >>> sim = Simulation(model, surface, stepper, t_end=1.0)
+    >>> sim.initialize(beta=2 / 3)
+    >>> cb = sim.add_callback(lambda s: print(s.clock.t, s.diagnostics["U_H"]), IterationInterval(10))
+    >>> sim.run()          # or: while not sim.done: sim.step()
+    'finished'
     """
 
     def __init__(self, model, surface, stepper: ALEStepper, *, t_end: float, max_steps: int | None = None,
@@ -80,16 +137,47 @@ class Simulation:
 
     # ------------------------------------------------------------------ set-up
     def add_callback(self, callback, schedule: Schedule | None = None, *, final: bool = False) -> Callback:
-        """Register ``callback`` (a :class:`Callback` or a function ``fn(sim)``) to run when ``schedule`` fires
-        after an accepted step (default: every step); ``final`` also runs it when the run finishes, if it did
-        not run at the last step. Returns the callback."""
+        """Register ``callback`` to run when ``schedule`` fires after an accepted step.
+
+        Parameters
+        ----------
+        callback : Callback or callable
+            A :class:`~lipidflow.loop.callbacks.Callback` or a function ``fn(sim)`` (wrapped in a
+            :class:`~lipidflow.loop.callbacks.FunctionCallback`).
+        schedule : Schedule, optional
+            When it acts (None: every step, ``IterationInterval(1)``).
+        final : bool, default False
+            Also run it when the run finishes (status "finished"), if it did not run at the last step.
+
+        Returns
+        -------
+        Callback
+            The registered callback (the wrapper, for a function).
+        """
         cb = callback if isinstance(callback, Callback) else FunctionCallback(callback)
         self.entries.append(_Entry(cb, schedule or IterationInterval(1), final))
         return cb
 
     def initialize(self, **initial) -> None:
-        """Initial state (``stepper.initialize(**initial)``: velocity, angular_velocity, beta, …) and its
-        diagnostics row (step 0)."""
+        """Set the initial state and its diagnostics row (step 0).
+
+        Parameters
+        ----------
+        **initial
+            Passed to ``stepper.initialize``: ``velocity``, ``angular_velocity``, ``beta``, … (see
+            :meth:`~lipidflow.timestepping.ale.ALEStepper.initialize`; defaults: V⁰ = 0, the fields' declared
+            initial values).
+
+        Raises
+        ------
+        ValueError
+            From the stepper, for an initial value of a field the model does not have.
+
+        Notes
+        -----
+        The clock is reset to step 0, t = 0; ``diagnostics``, ``row`` and the energy ledger start from this
+        state.
+        """
         self.stepper.initialize(**initial)
         self.clock = Clock(0, 0.0, self.stepper.dt)
         self._evaluate()
@@ -97,7 +185,20 @@ class Simulation:
         self.ledger = EnergyLedger(self.diagnostics["E_total"])
 
     def restore(self, arrays: dict, meta: dict) -> None:
-        """Continue from a checkpoint (``arrays`` of ``stepper.state_arrays()``, ``meta`` of :meth:`checkpoint_meta`)."""
+        """Continue from a checkpoint.
+
+        Parameters
+        ----------
+        arrays : dict
+            The stepper's arrays (of ``stepper.state_arrays()``).
+        meta : dict
+            The metadata of :meth:`checkpoint_meta`: clock, energy ledger, wall time and the parts' own keys.
+
+        Notes
+        -----
+        Register the callbacks first: each registered callback, the failure policy and the controller get
+        ``restore(meta)``. The diagnostics are re-evaluated on the restored state.
+        """
         self.stepper.load_state(arrays)
         self.clock = Clock(int(meta["step"]), float(meta["t"]), self.stepper.dt)
         self.ledger = EnergyLedger(meta["E_prev"], meta["max_increase"])
@@ -111,7 +212,14 @@ class Simulation:
         self._evaluate()
 
     def checkpoint_meta(self) -> dict:
-        """What a resumption needs besides the state arrays: clock, energy ledger, wall time, the callbacks'."""
+        """What a resumption needs besides the state arrays: clock, energy ledger, wall time, the callbacks'.
+
+        Returns
+        -------
+        dict
+            ``step``, ``t``, ``E_prev``, ``max_increase``, ``wall_time_s``, then the ``checkpoint_meta()`` of every
+            callback, of the failure policy and of the controller (one flat dict).
+        """
         meta = {"step": self.clock.step, "t": self.clock.t, "E_prev": self.ledger.E_prev,
                 "max_increase": self.ledger.max_increase, "wall_time_s": self.wall_time()}
         for part in (*(e.callback for e in self.entries), self.failure_policy, self.controller):
@@ -121,15 +229,37 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def wall_time(self) -> float:
+        """Wall time of the run in seconds, including that of the run it was resumed from.
+
+        Returns
+        -------
+        float
+            Seconds since the start of :meth:`run` (before it: since the construction), plus the checkpoint's
+            ``wall_time_s`` after :meth:`restore`.
+        """
         return self._wall_offset + time.perf_counter() - self._t0_wall
 
     @property
     def done(self) -> bool:
+        """Whether t has reached ``t_end`` (to a relative 1e-12) or the step count ``max_steps``."""
         c = self.clock
         return not (c.t < self.t_end * (1 - 1e-12) - 1e-14 and (self.max_steps is None or c.step < self.max_steps))
 
     def request_stop(self, reason: str) -> None:
-        """Stop before the next step (the run ends "interrupted", with a checkpoint)."""
+        """Stop before the next step (the run ends "interrupted", with a checkpoint).
+
+        Parameters
+        ----------
+        reason : str
+            Starts :attr:`message` (``"<reason> at step n, t=…; resume with --resume"``).
+
+        Notes
+        -----
+        :meth:`run` checks the request before each step and then raises KeyboardInterrupt; a run that is done
+        after the current step finishes normally. The checkpoint is written by the checkpoint writer, if one is
+        registered (:func:`~lipidflow.build.build_simulation` with an output folder). :meth:`step` does not
+        look at the request.
+        """
         self._stop = reason
 
     def _evaluate(self) -> float:
@@ -152,7 +282,23 @@ class Simulation:
         return tim, t_diag
 
     def step(self) -> None:
-        """Take one accepted step (retried by the failure policy if it fails), record it, run the callbacks."""
+        """Take one accepted step (retried by the failure policy if it fails), record it, run the callbacks.
+
+        A step rejected by the controller is recomputed from its start with the smaller τ the controller set.
+        After acceptance the clock, the energy ledger, ``row`` and ``timings`` are updated, then every callback
+        whose schedule fires is called.
+
+        Raises
+        ------
+        RunFailed
+            If the solve or a check fails and there is no failure policy, or the policy gives up (its message
+            names the step, t and what failed).
+
+        Notes
+        -----
+        Unlike :meth:`run`, ``step`` does not look at :attr:`done` or :meth:`request_stop`, and calls no
+        ``start`` or ``finish`` hook.
+        """
         policy, ctrl = self.failure_policy, self.controller
         while True:
             snapshot = self.stepper.state_arrays() if (policy is not None or ctrl is not None) else None
@@ -182,8 +328,30 @@ class Simulation:
                 e.last_step = c.step
 
     def run(self) -> str:
-        """Step until done. Returns "finished"; raises RunFailed (status "failed") or KeyboardInterrupt (status
-        "interrupted": SIGINT/SIGTERM finish the current step first, a second one stops at once)."""
+        """Step until done.
+
+        The schedules and callbacks are started first (``start(sim)``, in order of registration); at the end
+        the ``final`` callbacks that did not act at the last step are called (finished runs only), and every
+        callback's ``finish(sim, status)`` is called whatever the outcome.
+
+        Returns
+        -------
+        str
+            ``"finished"`` (also in :attr:`status`).
+
+        Raises
+        ------
+        RunFailed
+            A numerical failure (status "failed", :attr:`message` its text).
+        KeyboardInterrupt
+            Status "interrupted": SIGINT/SIGTERM finish the current step first, a second one stops at once;
+            also after :meth:`request_stop`.
+
+        Notes
+        -----
+        The signal handlers are installed only when ``run`` is called in the main thread (Python allows them
+        nowhere else, e.g. not in a dask worker), and restored afterwards.
+        """
         def graceful(signum, frame):
             if self._stop is not None:  # second signal: stop now
                 raise KeyboardInterrupt
@@ -223,7 +391,15 @@ class Simulation:
         return self.status
 
     def summary_items(self) -> dict:
-        """Summary values of the components (energy law, τ halvings, checkpoint cost, message)."""
+        """Summary values of the components (energy law, τ halvings, checkpoint cost, message).
+
+        Returns
+        -------
+        dict
+            ``max_energy_increase``, ``dt_halvings`` and ``rejected_steps`` (0 without a policy or controller),
+            ``linear_solver`` (the stepper's solver counts), the ``summary_items()`` of the failure policy, the
+            controller and every callback, and ``message`` if there is one.
+        """
         out = {"max_energy_increase": self.ledger.max_increase, "dt_halvings": 0, "rejected_steps": 0}
         solver = getattr(self.stepper, "linear_solver", None)
         if solver is not None:   # counts of this process (a resumed run: since its start, plus the checkpoint's)
@@ -236,6 +412,12 @@ class Simulation:
         return out
 
     def estimate_steps(self) -> int:
-        """Steps at the end if τ stays as it is (for progress bars)."""
+        """Steps at the end if τ stays as it is (for progress bars).
+
+        Returns
+        -------
+        int
+            The current step plus the steps of size τ to ``t_end``, at most ``max_steps``.
+        """
         n = self.clock.step + int(math.ceil(max(self.t_end - self.clock.t, 0.0) / self.stepper.dt - 1e-9))
         return min(n, self.max_steps) if self.max_steps is not None else n

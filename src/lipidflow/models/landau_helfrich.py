@@ -17,7 +17,43 @@ __all__ = ["LHParams", "check_lh", "lh_to_ldg", "lh_to_be_coefficients", "double
 
 @dataclass(frozen=True)
 class LHParams(FluidParams):
-    """The seven LH material parameters (Table material_parameter) plus the fluid ones."""
+    """The seven LH material parameters (Table material_parameter) plus the fluid ones.
+
+    Parameters
+    ----------
+    rho : float, default 1.0
+        ρ, mass density (≥ 0); 0 is the Stokes limit.
+    upsilon : float, default 1.0
+        υ, viscosity (> 0).
+    xi : float, default 0.0
+        ξ, anisotropy of the viscosity, υ(1 + ξβ/2)².
+    M : float, default 1.0
+        M, immobility (≥ 0; used by the material model and the β rate M + υξ²/2).
+    immobility : {"jaumann", "material"}, default "jaumann"
+        Φ, immobility model: Jaumann (J, δ = 0) or material (m, δ = 1).
+    L : float, default 0.1
+        L, elastic parameter (coefficient of Δβ; ≥ 0).
+    kappa : float, default 0.2
+        κ, mean-curvature (bending) modulus (≥ 0).
+    kappa_bar : float, default 0.2
+        κ̄, Gaussian-curvature modulus, 0 ≤ κ̄ ≤ κ.
+    H0 : float, default 0.0
+        H₀, spontaneous curvature at the ordered state β = 2/3.
+    H0_hat : float, default 0.0
+        Ĥ₀, spontaneous curvature at the isotropic state β = 0.
+    varpi : float, default 1.0
+        ϖ, double-well depth (f(2/3) = −ϖ).
+    a_hat : float, default 0.0
+        â, double-well parameter (â > 0: a minimum at β = 0).
+
+    Notes
+    -----
+    Each field is declared once, with :func:`~lipidflow.models.base.param` (symbol, bounds, default, doc); the
+    ``[model]`` keys of ``name = "lh"`` are derived from them. The dataclass itself checks nothing: the
+    bounds and the regimes of ``check_lh`` (κ̄ ≤ κ, eq. ``DW_parameter_regime``, eq. ``k3_ival``) are
+    checked when a model is built from it (ParameterError) and when a config is read (ConfigError).
+    Glossary of the symbols: docs/numerics.md, docs/models.md §6.
+    """
 
     L: float = param(0.1, symbol="L", ge=0, doc="elastic parameter (coefficient of Δβ)")
     kappa: float = param(0.2, symbol="κ", ge=0, doc="mean-curvature (bending) modulus")
@@ -175,8 +211,58 @@ class LHGaussian(Stress):
 
 @register_model("lh")
 class HydrodynamicSurfaceLandauHelfrich(OrderParameterModel):
-    """Hydrodynamic surface Landau–Helfrich model, eq. full_R3: ρ D_t V = Grad_C p̃ + Div_C(σ_NV + σ_1 + σ_0
-    + ν⊗(δη_IM^m + η_0 + η_κ̄)), (M + υξ²/2) β̇ = ω_1 + ω_0 + ω_κ̄ + ω_dw, Div_C V = 0."""
+    """Hydrodynamic surface Landau–Helfrich model for asymmetric bilayers (LH, paper eq. full_R3).
+
+    Registered as ``"lh"``. It implements the strong equations of paper eq. ``full_R3`` with Tables
+    ``quantities_full_R3_fluid`` and ``quantities_full_R3_mol``::
+
+        ρ D_t V = Grad_C p̃ + Div_C(σ_NV + σ_1 + σ_0 + ν⊗(δη_IM^m + η_0 + η_κ̄)),   Div_C V = 0,
+        (M + υξ²/2) β̇ = ω_1 + ω_0 + ω_κ̄ + ω_dw,
+
+    with the stresses (docs/numerics.md §2, LH rows), u₀(β) = Ĥ₀ + (3/2)(H₀ − Ĥ₀)β::
+
+        σ_NV = υ(1 + ξβ/2)² (P∇_C V + (P∇_C V)ᵀ)           eq. NV_force_stress
+        σ_1 = −(3L/2) ∇β ⊗ ∇β                             eq. LH1_force_stress
+        σ_0 = −(9κ/4) β² (H − u₀(β)) II                   eq. LH0_force_stress
+        η_0 = −(9κ/4) ∇(β² (H − u₀(β)))                   eqs. LH0_force_stress(_expanded)
+        η_IM^m = (9M/2) β² n(V)                           eq. IM_force_stress (δ = 0: Jaumann)
+        η_κ̄ = (9κ̄/2) β (H P − II) ∇β                      eq. LHbarkappa_stress
+
+    and the molecular forces ω_1 = L Δ_C β and ω_0 + ω_κ̄ + ω_dw = β g(β; H, K) (docs/numerics.md §4)::
+
+        g = −(3κ/2)(H − Ĥ₀ − (3/2)ΔH₀ β)(H − Ĥ₀ − 3ΔH₀ β) + 3κ̄K − (2a + bβ + 3cβ²),
+
+    ΔH₀ = H₀ − Ĥ₀, (a, b, c) the double well's (paper eq. ``consistency``).
+
+    Parameters
+    ----------
+    params : LHParams
+        ρ, υ, ξ, M, Φ (δ = 1 for the material model, else 0), L, κ, κ̄, H₀, Ĥ₀, ϖ, â.
+    freeze_beta : bool, default False
+        Skip the β-step: β stays β⁰ (from Python only; at β⁰ = 2/3 the model is NSH).
+
+    Raises
+    ------
+    ParameterError
+        If a parameter is outside its bounds or Table ``material_parameter`` (κ̄ ≤ κ), eq.
+        ``DW_parameter_regime`` (its last "> 0" read as "≥ 0", docs/numerics.md I6) or eq. ``k3_ival`` fails
+        (C = 0 requires H₀ = Ĥ₀ and â = ϖ = 0), or M + υξ²/2 ≤ 0 (the rate coefficient of the β equation).
+
+    Notes
+    -----
+    The energy is that of paper eq. ``LH``, split by term: 3L/4 ‖∇β‖² + 9/4 β² (κ/2 (H − u₀(β))² − κ̄K) +
+    f_{ϖ,â}(β), the double well of eq. ``DW``. Under eq. ``consistency`` it equals BE term by term
+    (docs/numerics.md §10); with β frozen at 2/3 it is NSH (§7). The equations: docs/models.md §2.3.
+
+    Examples
+    --------
+    >>> from lipidflow.models import HydrodynamicSurfaceLandauHelfrich, LHParams
+    >>> model = HydrodynamicSurfaceLandauHelfrich(LHParams(H0=-1.77))
+    >>> HydrodynamicSurfaceLandauHelfrich(LHParams(kappa_bar=0.3))
+    Traceback (most recent call last):
+    ...
+    lipidflow.models.base.ParameterError: 0 <= kappa_bar <= kappa violated: kappa_bar = 0.3, kappa = 0.2
+    """
 
     Params = LHParams
 
@@ -190,9 +276,21 @@ class HydrodynamicSurfaceLandauHelfrich(OrderParameterModel):
                 MaterialImmobility(p.M, p.delta), LHGaussian(p.kappa_bar)]
 
     def molecular_g(self, beta, H, K):
-        """ω_0 + ω_κ̄ + ω_dw = β g(β; H, K) (Table quantities_full_R3_mol; docs/numerics.md §4):
+        """The g of ω_0 + ω_κ̄ + ω_dw = β g(β; H, K) (Table quantities_full_R3_mol; docs/numerics.md §4).
+
         g = −(3κ/2)(H − Ĥ0 − (3/2)ΔH0 β)(H − Ĥ0 − 3ΔH0 β) + 3κ̄K − (2a + bβ + 3cβ²) with (a, b, c) of the
-        double well (ω_dw = −(1/6)β(2/3 − β)(4â(1/3 − β) − 243ϖβ))."""
+        double well (ω_dw = −(1/6)β(2/3 − β)(4â(1/3 − β) − 243ϖβ)).
+
+        Parameters
+        ----------
+        beta, H, K : float or CoefficientFunction
+            β (lagged in the Picard step), the mean curvature and the Gauss curvature, pointwise.
+
+        Returns
+        -------
+        float or CoefficientFunction
+            g.
+        """
         p = self.params
         dH = p.H0 - p.H0_hat
         ah, w = p.a_hat, p.varpi
@@ -201,6 +299,17 @@ class HydrodynamicSurfaceLandauHelfrich(OrderParameterModel):
                 + 3 * p.kappa_bar * K - (2 * a + b * beta + 3 * c * beta**2))
 
     def energy_densities(self, f: Fields):
-        """eq. LH: 3L/4 ‖∇β‖² + 9/4 β² (κ/2 (H − u₀(β))² − κ̄K) + f_{ϖ,â}(β), split by term."""
+        """Energy density of eq. LH: 3L/4 ‖∇β‖² + 9/4 β² (κ/2 (H − u₀(β))² − κ̄K) + f_{ϖ,â}(β), split by term.
+
+        Parameters
+        ----------
+        f : Fields
+            The fields at a quadrature point of Γ_h (β, H, K).
+
+        Returns
+        -------
+        dict
+            ``elastic``, ``bending``, ``gaussian`` and ``double_well`` (:func:`lh_energy_density`).
+        """
         gb = grad_s(f.beta)
         return lh_energy_density(f.beta, f.H, f.K, ngs.InnerProduct(gb, gb), self.params)

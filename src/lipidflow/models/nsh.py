@@ -16,7 +16,37 @@ __all__ = ["NSHParams", "HelfrichBending", "SurfaceNavierStokesHelfrich"]
 
 @dataclass(frozen=True)
 class NSHParams(FluidParams):
-    """Parameters of eq. H_R3: the fluid ones plus the bending rigidity κ and the spontaneous curvature H0."""
+    """Parameters of eq. H_R3: the fluid ones plus the bending rigidity κ and the spontaneous curvature H0.
+
+    Parameters
+    ----------
+    rho : float, default 1.0
+        ρ, mass density (≥ 0); 0 is the Stokes limit.
+    upsilon : float, default 1.0
+        υ, viscosity (> 0).
+    xi : float, default 0.0
+        ξ, anisotropy of the viscosity, υ(1 + ξβ/2)²; NSH uses it only through υ̃ = υ(1 + ξ/3)².
+    M : float, default 1.0
+        M, immobility (≥ 0; used by the material model).
+    immobility : {"jaumann", "material"}, default "jaumann"
+        Φ, immobility model: Jaumann (J, δ = 0) or material (m, δ = 1).
+    kappa : float, default 0.2
+        κ, bending rigidity (> 0).
+    H0 : float, default 0.0
+        H₀, spontaneous curvature (a sphere of radius R has H = −2/R).
+
+    Notes
+    -----
+    Each field is declared once, with :func:`~lipidflow.models.base.param` (symbol, bounds, default, doc); the
+    ``[model]`` keys of ``name = "nsh"`` are derived from them. The dataclass itself checks nothing: the
+    bounds are checked when a model is built from it (ParameterError) and when a config is read
+    (ConfigError). Glossary of the symbols: docs/numerics.md, docs/models.md §6.
+
+    Examples
+    --------
+    >>> NSHParams(kappa=0.2, H0=-1.77).upsilon_tilde
+    1.0
+    """
 
     kappa: float = param(0.2, symbol="κ", gt=0, doc="bending rigidity")
     H0: float = param(0.0, symbol="H₀", doc="spontaneous curvature (a sphere of radius R has H = −2/R)")
@@ -48,8 +78,43 @@ class HelfrichBending(Stress):
 
 @register_model("nsh")
 class SurfaceNavierStokesHelfrich(Model):
-    """Surface Navier–Stokes–Helfrich model, eq. H_R3: ρ D_t V = Grad_C p̃ + Div_C(σ_NV + σ_H + ν⊗(η_H + η_IM)),
-    Div_C V = 0."""
+    """Surface Navier–Stokes–Helfrich model (NSH, paper eq. H_R3): a fluid membrane with Helfrich bending.
+
+    Registered as ``"nsh"``. A fully ordered bilayer (β ≡ 2/3) with spontaneous curvature H₀; it implements the
+    strong equations of paper eq. ``H_R3``::
+
+        ρ D_t V = Grad_C p̃ + Div_C(σ_NV + σ_H + ν⊗(η_H + η_IM)),   Div_C V = 0,
+
+    with the stresses (docs/numerics.md §2, rows "NV", "IM (NSH)", "H (NSH)")::
+
+        σ_NV = υ̃ E(V),  υ̃ = υ(1 + ξ/3)²        η_IM = δ (9M/2)(2/3)² n(V) = δ 2M n(V)
+        σ_H = −κ(H − H₀) II                   η_H = −κ∇H
+
+    Parameters
+    ----------
+    params : NSHParams
+        ρ, υ, ξ, M, Φ (δ = 1 for the material model, else 0), κ, H₀.
+
+    Raises
+    ------
+    ParameterError
+        If a parameter is outside its bounds (e.g. κ ≤ 0). NSH has no cross-parameter check.
+
+    Notes
+    -----
+    σ_NV and η_IM are the LH stresses at β ≡ 2/3 (one stress code). H is the FE mean curvature H^{n+1}
+    (implicit, tied to X^{n+1} by the curvature equation); II is the explicit shape operator of Γ_h^n
+    (docs/numerics.md §3.1 for why H must be implicit). The energy is the Helfrich energy, density
+    κ/2 (H − H₀)² (paper eq. ``H_R3``'s potential; the constants −κ̄K, −ϖ of the LH limit are dropped); the
+    plotted U_H uses κ (``helfrich_kappa``). The equations: docs/models.md §2.1.
+
+    Examples
+    --------
+    >>> from lipidflow.models import NSHParams, SurfaceNavierStokesHelfrich
+    >>> model = SurfaceNavierStokesHelfrich(NSHParams(kappa=0.2, H0=-1.77))
+    >>> model.name
+    'nsh'
+    """
 
     Params = NSHParams
 
@@ -58,5 +123,16 @@ class SurfaceNavierStokesHelfrich(Model):
         return [NematicViscous(p.upsilon, p.xi), MaterialImmobility(p.M, p.delta), HelfrichBending(p.kappa, p.H0)]
 
     def energy_densities(self, f: Fields):
-        """Helfrich energy density κ/2 (H − H0)² (eq. H_R3's potential; constants −κ̄K, −ϖ dropped)."""
+        """Helfrich energy density κ/2 (H − H0)² (eq. H_R3's potential; constants −κ̄K, −ϖ dropped).
+
+        Parameters
+        ----------
+        f : Fields
+            The fields at a quadrature point of Γ_h (H the FE mean curvature).
+
+        Returns
+        -------
+        dict
+            ``{"bending": κ/2 (H − H0)²}``, a CoefficientFunction.
+        """
         return {"bending": 0.5 * self.params.kappa * (f.H - self.params.H0) ** 2}

@@ -70,3 +70,14 @@ def test_checkpoint_meta_round_trip(floor):
     other = AdaptiveDt(1e-4, dt_min=1e-7, dt_max=1.0, order=2)
     other.restore(ctrl.checkpoint_meta())
     assert other.summary_items() == ctrl.summary_items()
+
+
+def test_a_retry_never_goes_below_dt_min():
+    """τ just above dt_min, estimate far above tol and falling with τ: the retry is at dt_min, not safety·τ
+    below it (which the controller would then accept as a step 'at dt_min')."""
+    tol, dt_min = 1e-4, 1e-3
+    st = FakeStepper(dt=1.05e-3, C=1e9, floor=0.0)           # err(1e-3) = 1 >> tol
+    ctrl = AdaptiveDt(tol, dt_min=dt_min, dt_max=1.0, order=2)
+    tau = _advance(ctrl, st)
+    assert tau == pytest.approx(dt_min, rel=1e-12)
+    assert ctrl.rejected == 1 and ctrl.dt_min_accepts == 1

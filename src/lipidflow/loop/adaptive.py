@@ -110,7 +110,7 @@ class AdaptiveDt(Callback):
                          f"from {prev[1]:.3g} when τ fell from {prev[0]:.3g} to {tau:.3g}; accepted")
             elif tau > self.dt_min * (1 + 1e-12):
                 st.load_state(snapshot)
-                st.set_dt(min(new, tau * self.safety))
+                st.set_dt(max(self.dt_min, min(new, tau * self.safety)))  # never a retry below dt_min
                 self.rejected += 1
                 self._attempt = (tau, err)
                 return False

@@ -104,3 +104,11 @@ def test_paper_parameters_are_admissible_and_domains_enforced():
             check_lh(LHParams(**{**dict(L=0.1, kappa=0.2, kappa_bar=0.2), **bad}))
     with pytest.raises(ParameterError, match="c > 0"):
         check_be(BEParams(c=-0.001))
+
+
+def test_lh_with_zero_bending_modulus_is_refused_with_the_reason():
+    """κ = 0 (so κ̄ = 0) empties eq. k3_ival's open interval unless C = 0; the message says so (it used to read
+    '|-0| < 0 is false')."""
+    with pytest.raises(ParameterError, match="kappa = 0 leaves eq. k3_ival"):
+        check_lh(LHParams(L=0.1, kappa=0.0, kappa_bar=0.0, H0=-1.0, varpi=1.0))
+    check_lh(LHParams(L=0.1, kappa=0.0, kappa_bar=0.0, H0=0.0, H0_hat=0.0, varpi=0.0, a_hat=0.0))  # C = 0

@@ -99,6 +99,9 @@ def check_lh(p: LHParams) -> None:
     if not lhs > rhs:
         raise ParameterError("eq. DW_parameter_regime violated: 6*varpi + 8/81*a_hat > kappa*kappa_bar/(2*kappa - "
                              f"kappa_bar)*(H0 - H0_hat)^2 >= 0, here {lhs:.6g} > {rhs:.6g} is false")
+    if p.kappa == 0:  # then κ̄ = 0 too, and the open interval of eq. k3_ival is empty
+        raise ParameterError("kappa = 0 leaves eq. k3_ival (|k3| < 3/2*sqrt(C*(2*l0 - l0_bar)), both sides 0) "
+                             "unsatisfiable: LH needs kappa > 0 unless H0 = H0_hat and a_hat = varpi = 0")
     bound = 1.5 * math.sqrt(max(ldg["C"] * (2 * ldg["l0"] - ldg["l0_bar"]), 0.0))
     if not abs(ldg["k3"]) < bound:
         raise ParameterError(f"eq. k3_ival violated: |k3| < 3/2*sqrt(C*(2*l0 - l0_bar)), here |{ldg['k3']:.6g}| < "

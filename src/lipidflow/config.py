@@ -554,6 +554,10 @@ def apply_overrides(data: dict, overrides: dict | list[str] | tuple, source: str
             if not isinstance(node, dict):
                 raise ConfigError(f"{label} '{key}': '{p}' is not a table")
         node[parts[-1]] = value
+        if parts[0] == "output" and parts[1].rsplit("_", 1)[-1] in ("every", "dt"):
+            # a cadence replaces the file's other form of it (steps vs simulated time), e.g. vtk_every=0 over vtk_dt
+            what, unit = parts[1].rsplit("_", 1)
+            node.pop(f"{what}_{'dt' if unit == 'every' else 'every'}", None)
     return data
 
 

@@ -261,3 +261,19 @@ def test_good_mesh_file_runs(tmp_path):
     assert res.exit_code == 0, res.stderr
     s = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert abs(s["area_drift"]) < 1e-3 and s["area"] == pytest.approx(4 * np.pi, rel=0.05)
+
+
+def test_a_cadence_override_replaces_the_files_other_form(tmp_path):
+    """examples/nsh_sym_demo.toml gives vtk_dt: --set output.vtk_every=0 switches the ParaView output off (it was
+    refused as 'give vtk_every or vtk_dt, not both'); both forms in one file are still an error."""
+    demo = ROOT / "examples" / "nsh_sym_demo.toml"
+    res = runner.invoke(app, ["check", str(demo), "--set", "output.vtk_every=0"])
+    assert res.exit_code == 0, res.output
+    import lipidflow
+
+    cfg = lipidflow.load_config(demo, overrides={"output.vtk_every": 0})
+    assert cfg.output.cadence("vtk") == ("every", 0) and cfg.output.vtk_dt is None
+    both = tmp_path / "both.toml"
+    both.write_text(demo.read_text().replace("vtk_dt = 0.05", "vtk_dt = 0.05\nvtk_every = 3"))
+    res = runner.invoke(app, ["check", str(both)])
+    assert res.exit_code == 2 and "not both" in res.output

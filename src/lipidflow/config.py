@@ -555,9 +555,12 @@ def apply_overrides(data: dict, overrides: dict | list[str] | tuple, source: str
                 raise ConfigError(f"{label} '{key}': '{p}' is not a table")
         node[parts[-1]] = value
         if parts[0] == "output" and parts[1].rsplit("_", 1)[-1] in ("every", "dt"):
-            # a cadence replaces the file's other form of it (steps vs simulated time), e.g. vtk_every=0 over vtk_dt
+            # a cadence replaces the file's other form of it (steps vs simulated time), e.g. vtk_every=0 over
+            # vtk_dt; both forms among the overrides stay a conflict (the schema refuses them)
             what, unit = parts[1].rsplit("_", 1)
-            node.pop(f"{what}_{'dt' if unit == 'every' else 'every'}", None)
+            other = f"{what}_{'dt' if unit == 'every' else 'every'}"
+            if f"output.{other}" not in {k for k, _ in items}:
+                node.pop(other, None)
     return data
 
 

@@ -112,3 +112,15 @@ def test_lh_with_zero_bending_modulus_is_refused_with_the_reason():
     with pytest.raises(ParameterError, match="kappa = 0 leaves eq. k3_ival"):
         check_lh(LHParams(L=0.1, kappa=0.0, kappa_bar=0.0, H0=-1.0, varpi=1.0))
     check_lh(LHParams(L=0.1, kappa=0.0, kappa_bar=0.0, H0=0.0, H0_hat=0.0, varpi=0.0, a_hat=0.0))  # C = 0
+
+
+def test_params_docstrings_list_every_declared_parameter():
+    """The Parameters section of each Params class is generated from its param() declarations."""
+    from lipidflow.models import NSHParams
+    from lipidflow.models.base import param_specs
+
+    for cls in (NSHParams, BEParams, LHParams):
+        doc = cls.__doc__
+        assert doc.index("Parameters\n----------") < doc.index("Notes\n-----")
+        for s in param_specs(cls):
+            assert f"{s.name} : " in doc and s.doc in doc, (cls.__name__, s.name)

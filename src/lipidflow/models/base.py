@@ -9,6 +9,8 @@ diagnostics, the ParaView output and the checkpoint pick up the extra fields fro
 from __future__ import annotations
 
 import dataclasses
+import inspect
+import re
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, Callable, ClassVar, Literal, get_args, get_origin, get_type_hints
@@ -16,6 +18,7 @@ from typing import Any, Callable, ClassVar, Literal, get_args, get_origin, get_t
 import ngsolve as ngs
 
 __all__ = ["Fields", "Stress", "Model", "OrderParameterModel", "ScalarField", "ParameterError", "param",
+           "document_params",
            "param_specs", "ParamSpec", "check_bounds", "FluidParams", "TWO_THIRDS"]
 
 CF = ngs.CoefficientFunction
@@ -63,6 +66,25 @@ def param_specs(params_cls) -> list[ParamSpec]:
         out.append(ParamSpec(f.name, hints[f.name], f.default, md.get("symbol", f.name), md.get("doc", ""),
                              dict(md.get("bounds", {}))))
     return out
+
+
+def document_params(params_cls):
+    """Class decorator: append to a Params dataclass's docstring the numpydoc ``Parameters`` section of its
+    :func:`param` declarations (name, type, default, symbol, doc, bounds), before its ``Notes``/``Examples``, so
+    the documentation of a parameter is its one declaration."""
+    if params_cls.__doc__ is None:  # python -OO
+        return params_cls
+    lines = ["Parameters", "----------"]
+    for s in param_specs(params_cls):
+        kind = "{%s}" % ", ".join(f'"{c}"' for c in s.choices) if s.choices else getattr(s.type, "__name__", "float")
+        bounds = ", ".join(f"{_OPS[k][0].replace('>=', '≥').replace('<=', '≤')} {v:g}" for k, v in s.bounds.items())
+        default = f'"{s.default}"' if isinstance(s.default, str) else repr(s.default)
+        lines += [f"{s.name} : {kind}, default {default}",
+                  f"    {s.symbol}, {s.doc}" + (f" ({bounds})" if bounds else "") + "."]
+    doc = inspect.cleandoc(params_cls.__doc__)
+    cut = min([m.start() for m in re.finditer(r"^(Notes|Examples)\n-+$", doc, re.M)] + [len(doc)])
+    params_cls.__doc__ = doc[:cut].rstrip() + "\n\n" + "\n".join(lines) + "\n\n" + doc[cut:]
+    return params_cls
 
 
 _OPS = {"gt": (">", lambda v, b: v > b), "ge": (">=", lambda v, b: v >= b),

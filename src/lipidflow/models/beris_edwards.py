@@ -7,37 +7,18 @@ from dataclasses import dataclass
 import ngsolve as ngs
 
 from ..discretization.surface_ops import grad_s
-from .base import Fields, FluidParams, OrderParameterModel, ParameterError, Stress, check_bounds, param
+from .base import Fields, FluidParams, OrderParameterModel, ParameterError, Stress, check_bounds, document_params, param
 from .landau_helfrich import MaterialImmobility, NematicViscous
 from .registry import register_model
 
 __all__ = ["BEParams", "check_be", "BEElastic", "SurfaceBerisEdwards"]
 
 
+@document_params
 @dataclass(frozen=True)
 class BEParams(FluidParams):
     """BE material parameters (eq. BE_R3): elastic L and thermotropic a, b, c, plus the fluid ones.
 
-    Parameters
-    ----------
-    rho : float, default 1.0
-        ρ, mass density (≥ 0); 0 is the Stokes limit.
-    upsilon : float, default 1.0
-        υ, viscosity (> 0).
-    xi : float, default 0.0
-        ξ, anisotropy of the viscosity, υ(1 + ξβ/2)².
-    M : float, default 1.0
-        M, immobility (≥ 0; used by the material model and the β rate M + υξ²/2).
-    immobility : {"jaumann", "material"}, default "jaumann"
-        Φ, immobility model: Jaumann (J, δ = 0) or material (m, δ = 1).
-    L : float, default 0.1
-        L, elastic parameter (coefficient of Δβ; ≥ 0).
-    a : float, default 0.0
-        a, thermotropic coefficient of 3a/2 β².
-    b : float, default -27.0
-        b, thermotropic coefficient of b/2 β³.
-    c : float, default 13.5
-        c, thermotropic coefficient of 9c/8 β⁴ (c > 0: bounded below).
 
     Notes
     -----

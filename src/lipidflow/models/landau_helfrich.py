@@ -8,43 +8,19 @@ from dataclasses import dataclass
 import ngsolve as ngs
 
 from ..discretization.surface_ops import E, grad_s, n_of
-from .base import TWO_THIRDS, Fields, FluidParams, OrderParameterModel, ParameterError, Stress, check_bounds, param
+from .base import (TWO_THIRDS, Fields, FluidParams, OrderParameterModel, ParameterError, Stress, check_bounds,
+                   document_params, param)
 from .registry import register_model
 
 __all__ = ["LHParams", "check_lh", "lh_to_ldg", "lh_to_be_coefficients", "double_well", "lh_energy_density", "NematicViscous", "LH1", "LH0", "MaterialImmobility",
            "LHGaussian", "HydrodynamicSurfaceLandauHelfrich"]
 
 
+@document_params
 @dataclass(frozen=True)
 class LHParams(FluidParams):
     """The seven LH material parameters (Table material_parameter) plus the fluid ones.
 
-    Parameters
-    ----------
-    rho : float, default 1.0
-        ρ, mass density (≥ 0); 0 is the Stokes limit.
-    upsilon : float, default 1.0
-        υ, viscosity (> 0).
-    xi : float, default 0.0
-        ξ, anisotropy of the viscosity, υ(1 + ξβ/2)².
-    M : float, default 1.0
-        M, immobility (≥ 0; used by the material model and the β rate M + υξ²/2).
-    immobility : {"jaumann", "material"}, default "jaumann"
-        Φ, immobility model: Jaumann (J, δ = 0) or material (m, δ = 1).
-    L : float, default 0.1
-        L, elastic parameter (coefficient of Δβ; ≥ 0).
-    kappa : float, default 0.2
-        κ, mean-curvature (bending) modulus (≥ 0).
-    kappa_bar : float, default 0.2
-        κ̄, Gaussian-curvature modulus, 0 ≤ κ̄ ≤ κ.
-    H0 : float, default 0.0
-        H₀, spontaneous curvature at the ordered state β = 2/3.
-    H0_hat : float, default 0.0
-        Ĥ₀, spontaneous curvature at the isotropic state β = 0.
-    varpi : float, default 1.0
-        ϖ, double-well depth (f(2/3) = −ϖ).
-    a_hat : float, default 0.0
-        â, double-well parameter (â > 0: a minimum at β = 0).
 
     Notes
     -----

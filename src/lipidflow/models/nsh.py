@@ -7,40 +7,26 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..discretization.surface_ops import grad_s
-from .base import Fields, FluidParams, Model, Stress, param
+from .base import Fields, FluidParams, Model, Stress, document_params, param
 from .landau_helfrich import MaterialImmobility, NematicViscous
 from .registry import register_model
 
 __all__ = ["NSHParams", "HelfrichBending", "SurfaceNavierStokesHelfrich"]
 
 
+@document_params
 @dataclass(frozen=True)
 class NSHParams(FluidParams):
     """Parameters of eq. H_R3: the fluid ones plus the bending rigidity κ and the spontaneous curvature H0.
 
-    Parameters
-    ----------
-    rho : float, default 1.0
-        ρ, mass density (≥ 0); 0 is the Stokes limit.
-    upsilon : float, default 1.0
-        υ, viscosity (> 0).
-    xi : float, default 0.0
-        ξ, anisotropy of the viscosity, υ(1 + ξβ/2)²; NSH uses it only through υ̃ = υ(1 + ξ/3)².
-    M : float, default 1.0
-        M, immobility (≥ 0; used by the material model).
-    immobility : {"jaumann", "material"}, default "jaumann"
-        Φ, immobility model: Jaumann (J, δ = 0) or material (m, δ = 1).
-    kappa : float, default 0.2
-        κ, bending rigidity (> 0).
-    H0 : float, default 0.0
-        H₀, spontaneous curvature (a sphere of radius R has H = −2/R).
 
     Notes
     -----
     Each field is declared once, with :func:`~lipidflow.models.base.param` (symbol, bounds, default, doc); the
     ``[model]`` keys of ``name = "nsh"`` are derived from them. The dataclass itself checks nothing: the
     bounds are checked when a model is built from it (ParameterError) and when a config is read
-    (ConfigError). Glossary of the symbols: docs/numerics.md, docs/models.md §6.
+    (ConfigError). NSH uses ξ only through υ̃ = υ(1 + ξ/3)² and M only in the material immobility stress.
+    Glossary of the symbols: docs/numerics.md, docs/models.md §6.
 
     Examples
     --------

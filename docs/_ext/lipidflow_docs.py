@@ -163,7 +163,7 @@ def _model_reference() -> list[str]:
         for s in param_specs(cls.Params):
             f = config_cls.model_fields[s.name]
             text, bounds = _describe(s.type)
-            bounds += [fmt.format(_num(s.bounds[attr])) for _, attr, fmt in _BOUND_TEXT if attr in s.bounds]
+            bounds += _bounds(f.metadata)   # the config field carries the declaration's bounds
             out.append(f"| `model.{s.name}` | {_cell(s.symbol)} | {text} | {_default(f)} | {_cell('; '.join(bounds))} | "
                        f"{_cell(s.doc)} |")
         out.append("")

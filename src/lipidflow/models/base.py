@@ -56,6 +56,12 @@ class ParamSpec:
     def choices(self) -> tuple | None:
         return get_args(self.type) if get_origin(self.type) is Literal else None
 
+    @property
+    def bounds_text(self) -> str:
+        """The bounds for a reader, e.g. "≥ 0, < 1" ("" if none)."""
+        signs = {"gt": ">", "ge": "≥", "lt": "<", "le": "≤"}
+        return ", ".join(f"{signs[k]} {v:g}" for k, v in self.bounds.items())
+
 
 def param_specs(params_cls) -> list[ParamSpec]:
     """The declared parameters of a Params dataclass, in declaration order."""
@@ -77,10 +83,9 @@ def document_params(params_cls):
     lines = ["Parameters", "----------"]
     for s in param_specs(params_cls):
         kind = "{%s}" % ", ".join(f'"{c}"' for c in s.choices) if s.choices else getattr(s.type, "__name__", "float")
-        bounds = ", ".join(f"{_OPS[k][0].replace('>=', '≥').replace('<=', '≤')} {v:g}" for k, v in s.bounds.items())
         default = f'"{s.default}"' if isinstance(s.default, str) else repr(s.default)
         lines += [f"{s.name} : {kind}, default {default}",
-                  f"    {s.symbol}, {s.doc}" + (f" ({bounds})" if bounds else "") + "."]
+                  f"    {s.symbol}, {s.doc}" + (f" ({s.bounds_text})" if s.bounds else "") + "."]
     doc = inspect.cleandoc(params_cls.__doc__)
     cut = min([m.start() for m in re.finditer(r"^(Notes|Examples)\n-+$", doc, re.M)] + [len(doc)])
     params_cls.__doc__ = doc[:cut].rstrip() + "\n\n" + "\n".join(lines) + "\n\n" + doc[cut:]

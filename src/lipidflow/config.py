@@ -543,6 +543,7 @@ def apply_overrides(data: dict, overrides: dict | list[str] | tuple, source: str
                 raise ConfigError(f"--set '{item}': expected KEY=VALUE with a dotted key, e.g. time.dt=5e-3")
             key, text = item.split("=", 1)
             items.append((key.strip(), _parse_value(text.strip())))
+    given = {k for k, _ in items}
     for key, value in items:
         parts = key.split(".")
         if not _known_key(parts, data):
@@ -559,7 +560,7 @@ def apply_overrides(data: dict, overrides: dict | list[str] | tuple, source: str
             # vtk_dt; both forms among the overrides stay a conflict (the schema refuses them)
             what, unit = parts[1].rsplit("_", 1)
             other = f"{what}_{'dt' if unit == 'every' else 'every'}"
-            if f"output.{other}" not in {k for k, _ in items}:
+            if f"output.{other}" not in given:
                 node.pop(other, None)
     return data
 

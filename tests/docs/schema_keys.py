@@ -1,10 +1,9 @@
 """Print every key the config accepts with its default (JSON), walked from pydantic's JSON schema independently
-of the docs generator (which reads the field annotations); ``--models``: each registered model's JSON schema.
+of the docs generator (which reads the field annotations), and each registered model's JSON schema.
 Run in a fresh interpreter by tests/docs/test_site.py."""
 from __future__ import annotations
 
 import json
-import sys
 
 
 def schema_keys() -> dict[str, object]:
@@ -42,10 +41,8 @@ def schema_keys() -> dict[str, object]:
 
 
 if __name__ == "__main__":
-    if "--models" in sys.argv:
-        from lipidflow.config import model_config_class
-        from lipidflow.models import registry
+    from lipidflow.config import model_config_class
+    from lipidflow.models import registry
 
-        print(json.dumps({name: model_config_class(name).model_json_schema() for name in registry()}))
-    else:
-        print(json.dumps(schema_keys()))
+    print(json.dumps({"keys": schema_keys(),
+                      "models": {name: model_config_class(name).model_json_schema() for name in registry()}}))

@@ -147,18 +147,13 @@ class _Keys(html.parser.HTMLParser):
             self._cell.append(data)
 
 
-def _schema_keys() -> dict[str, object]:
-    """Every key the config accepts, with its default, from pydantic's JSON schema walked by
-    ``schema_keys.py`` in a fresh interpreter: the registry there holds the models the docs build sees (tests in
-    this session register plugin models of their own)."""
+@functools.cache
+def _schema() -> dict:
+    """``{"keys": every key the config accepts with its default, "models": each model's JSON schema}``, from
+    pydantic's JSON schema walked by ``schema_keys.py`` in a fresh interpreter: the registry there holds the models
+    the docs build sees (tests in this session register plugin models of their own)."""
     proc = subprocess.run([sys.executable, str(Path(__file__).with_name("schema_keys.py"))], capture_output=True,
                           text=True, check=True, timeout=300)
-    return json.loads(proc.stdout)
-
-
-def _model_schemas() -> dict[str, dict]:
-    proc = subprocess.run([sys.executable, str(Path(__file__).with_name("schema_keys.py")), "--models"],
-                          capture_output=True, text=True, check=True, timeout=300)
     return json.loads(proc.stdout)
 
 
@@ -166,7 +161,7 @@ def test_config_reference_lists_exactly_the_schema(site: Path):
     parser = _Keys()
     parser.feed((site / "reference" / "config.html").read_text())
     on_page = {k for k in parser.keys if re.fullmatch(r"[a-z_]+(\.[a-z_A-Z0-9]+(\[\])?)+", k)}
-    schema = _schema_keys()
+    schema = _schema()["keys"]
     assert set(schema) - on_page == set(), "keys missing from the config reference"
     assert on_page - set(schema) == set(), "keys on the config reference the schema does not accept"
 
@@ -187,13 +182,13 @@ def test_config_reference_defaults_match_the_schema(site: Path):
         cells.setdefault(k, []).append(
             [html.unescape(re.sub(r"<[^>]+>", "", c)).strip() for c in re.findall(r"<td[^>]*>(.*?)</td>", rest, re.S)])
     checked = 0
-    for key, default in _schema_keys().items():
+    for key, default in _schema()["keys"].items():
         if key.startswith("model.") or default in ("<none>", None) or isinstance(default, (dict, list)):
             continue
         (row,) = cells[key]
         assert row[1] in (_shown(default), repr(default)), (key, row[1], default)
         checked += 1
-    for name, schema in _model_schemas().items():
+    for name, schema in _schema()["models"].items():
         for key, prop in schema["properties"].items():
             if key == "name":
                 continue

@@ -13,15 +13,17 @@ stepper, t_end=…)``), ``sim.add_callback(fn, lipidflow.IterationInterval(10))`
 """
 from __future__ import annotations
 
+import math
+import os
 from functools import cached_property
 from pathlib import Path
 
-from .build import build_simulation
+from .build import build_model, build_simulation
 from .config import ConfigError, RunConfig, dump_config, parse_config
 from .io.files import atomic_write_text
 from .io.rundir import RunDir, RunDirError
 
-__all__ = ["run", "open_run", "Run", "prepare_run", "check_config"]
+__all__ = ["run", "open_run", "Run", "prepare_run", "check_config", "estimate_size", "machine_memory"]
 
 
 class Run:
@@ -102,31 +104,73 @@ class Run:
         return pd.read_csv(self.dir / "timings.csv")
 
 
-def check_config(cfg: RunConfig) -> None:
-    """Check what ``lipidflow check`` checks beyond the schema.
+#: the size estimate (measured): DOFs ≈ 33·4π(R/maxh)² without extra fields (32.1–32.9 for maxh 0.3–0.08; R the
+#: radius or the largest semi-axis), +15 % per extra scalar field (β), ≈ 12.5 kB per DOF at the peak (at 200k DOFs,
+#: docs/numerics.md §16)
+DOFS_PER_H2 = 33.0 * 4 * math.pi
+DOFS_PER_FIELD = 0.15
+BYTES_PER_DOF = 12.5e3
+#: the share of the machine's memory a run may plan to use
+MEMORY_SHARE = 0.8
 
-    A ``surface.shape = "file"`` mesh must be readable as a closed, manifold, orientable triangulation; other
-    shapes need no check.
+
+def machine_memory() -> float:
+    """Physical memory of this machine in bytes (inf if unknown)."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return math.inf
+
+
+def estimate_size(cfg: RunConfig) -> tuple[float, float]:
+    """(DOFs, peak bytes) of a sphere or ellipsoid run (the constants above; not for a mesh file)."""
+    R = max(cfg.surface.semi_axes())
+    ndof = DOFS_PER_H2 * (R / cfg.surface.maxh) ** 2 * (1 + DOFS_PER_FIELD * len(build_model(cfg).fields()))
+    return ndof, ndof * BYTES_PER_DOF
+
+
+def check_config(cfg: RunConfig) -> list[str]:
+    """Check a config against this machine and its files: what ``lipidflow check`` checks beyond the schema.
+
+    The schema (:func:`~lipidflow.config.parse_config`) accepts or refuses a config whatever machine reads it; this
+    checks that the run fits here. For a sphere or an ellipsoid, the estimated peak memory of ``surface.maxh``
+    (:func:`estimate_size`) must be at most 80 % of the machine's; a ``surface.shape = "file"`` mesh must be
+    readable as a closed, manifold, orientable triangulation. :func:`prepare_run` (so :func:`run` and
+    ``lipidflow run``) calls it before anything is written.
 
     Parameters
     ----------
     cfg : RunConfig
         A validated configuration (:func:`~lipidflow.config.load_config`).
 
+    Returns
+    -------
+    list of str
+        What was found, one line each: for a sphere or an ellipsoid the estimate, e.g. ``"surface.maxh = 0.3:
+        about 4.3e+03 DOFs, needing about 0.05 GB; this machine has 7.75 GB"``.
+
     Raises
     ------
     ConfigError
-        If the mesh file of ``surface.path`` cannot be read or is not such a triangulation (the message starts
-        with ``surface.path:`` and names the file).
+        One line: that estimate with "(use a larger maxh)" when it exceeds 80 % of the machine's memory, or,
+        starting with ``surface.path:`` and naming the file, a mesh file that cannot be read or is not such a
+        triangulation.
     """
-    if cfg.surface.shape != "file":
-        return
-    from .geometry.meshfile import SurfaceFileError, read_triangulation
+    if cfg.surface.shape == "file":
+        from .geometry.meshfile import SurfaceFileError, read_triangulation
 
-    try:
-        read_triangulation(cfg.surface.path)
-    except SurfaceFileError as exc:
-        raise ConfigError(f"surface.path: {exc}") from None
+        try:
+            _, tris = read_triangulation(cfg.surface.path)
+        except SurfaceFileError as exc:
+            raise ConfigError(f"surface.path: {exc}") from None
+        return [f"surface.path: {len(tris)} triangles, closed, manifold and orientable"]
+    ndof, need = estimate_size(cfg)
+    have = machine_memory()
+    line = (f"surface.maxh = {cfg.surface.maxh:g}: about {ndof:.2g} DOFs, needing about {need / 2**30:.3g} GB; "
+            f"this machine has {have / 2**30:.3g} GB")
+    if need > MEMORY_SHARE * have:
+        raise ConfigError(f"{line} (use a larger maxh)")
+    return [line]
 
 
 def open_run(path) -> Run:
@@ -161,7 +205,8 @@ def prepare_run(cfg: RunConfig, out, *, force: bool = False, resume: bool = Fals
                 callbacks=()):
     """Check the folder, build the Simulation, prepare the folder and write the resolved config.
 
-    The order is: check that ``out`` may be written (empty, ``force`` or ``resume``); build the
+    The order is: :func:`check_config` (the machine's memory, the mesh file); check that ``out`` may be written
+    (empty, ``force`` or ``resume``); build the
     :class:`~lipidflow.loop.simulation.Simulation` of ``cfg`` with the writers into ``out``
     (:func:`~lipidflow.build.build_simulation`; nothing written yet); then, for a new run, empty (``force``) or
     create the folder, and write the resolved config.toml (:func:`~lipidflow.config.dump_config`; for
@@ -190,11 +235,13 @@ def prepare_run(cfg: RunConfig, out, *, force: bool = False, resume: bool = Fals
     Raises
     ------
     ConfigError
-        For bad input, with nothing written: the folder cannot be used (exists and is not a folder, is not
+        For bad input, with nothing written: :func:`check_config` refuses the config (too fine a ``surface.maxh``
+        for this machine, an unusable mesh file), the folder cannot be used (exists and is not a folder, is not
         empty without ``force``, has no checkpoint for ``resume``, ``force`` together with ``resume``), its
         checkpoint is unreadable or was written by another config, the mesh file is unreadable, or
         ``[constraints]`` asks for a deflation that the initial surface cannot do.
     """
+    check_config(cfg)
     rundir = RunDir(out)
     try:
         rundir.check_writable(force=force, resume=resume)

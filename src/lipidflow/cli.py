@@ -64,17 +64,18 @@ def run(config: ConfigArg,
 
 @app.command()
 def check(config: ConfigArg, set_: SetOpt = None) -> None:
-    """Validate a config (and its mesh file) without running."""
+    """Validate a config without running: the schema, then this machine's memory for the mesh size (and a mesh
+    file's triangulation). Prints one line: ok with the size estimate (exit 0), or the refusal (exit 2)."""
     from .api import check_config
     from .config import ConfigError, load_config
 
     try:
         cfg = load_config(config, set_ or [])
-        check_config(cfg)
+        notes = check_config(cfg)
     except (ConfigError, ImportError) as exc:
         _fail(str(exc), EXIT_BAD_INPUT)
     typer.echo(f"{config}: ok (model {cfg.model.name}, surface {cfg.surface.shape}, dt {cfg.time.dt}, "
-               f"t_end {cfg.time.t_end})")
+               f"t_end {cfg.time.t_end}; {'; '.join(notes)})")
 
 
 def _open_runs(paths: list[Path]):

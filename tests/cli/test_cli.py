@@ -139,6 +139,38 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path, what, text, extra, 
         assert not out.exists()
 
 
+def test_check_prints_ok_with_the_size_estimate(case):
+    res = runner.invoke(app, ["check", str(case)])
+    assert res.exit_code == 0, res.output
+    lines = [ln for ln in res.stdout.splitlines() if ln.strip()]
+    assert len(lines) == 1 and ": ok (model nsh" in lines[0], res.stdout
+    assert "surface.maxh = 0.4: about" in lines[0] and "DOFs" in lines[0] and "this machine has" in lines[0]
+
+
+def test_memory_refusal_is_a_check_of_the_machine_not_of_the_schema(case, tmp_path, monkeypatch):
+    """The schema accepts a maxh whatever the machine; check_config (``lipidflow check``, and ``lipidflow run``
+    before writing anything) refuses it on a machine too small, with the numbers, in one line."""
+    import lipidflow
+    from lipidflow import api
+
+    cfg = lipidflow.load_config(case)                                   # valid on any machine
+    assert lipidflow.parse_config({"surface": {"maxh": 0.002}}).surface.maxh == 0.002
+    assert "DOFs" in api.check_config(cfg)[0]
+    monkeypatch.setattr(api, "machine_memory", lambda: 2.0**20)         # a 1 MB machine
+    with pytest.raises(lipidflow.ConfigError, match=r"surface.maxh = 0.4: about .* DOFs, needing about .* GB; "
+                                                     r"this machine has 0.000977 GB \(use a larger maxh\)"):
+        api.check_config(cfg)
+    out = tmp_path / "out"
+    for cmd in (["check", str(case)], ["run", str(case), "--out", str(out)]):
+        res = runner.invoke(app, cmd)
+        lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+        assert res.exit_code == 2 and len(lines) == 1 and "surface.maxh = 0.4" in lines[0], res.stderr
+        assert not out.exists()
+    with pytest.raises(lipidflow.ConfigError, match="use a larger maxh"):
+        lipidflow.run(cfg, out=out)
+    assert not out.exists()
+
+
 def test_missing_config_file(tmp_path):
     res = runner.invoke(app, ["check", str(tmp_path / "none.toml")])
     assert res.exit_code == 2 and "none.toml" in res.stderr

@@ -2,8 +2,6 @@
 from the registered model's Params (:func:`model_config_class`)."""
 from __future__ import annotations
 
-import math
-import os
 from typing import Annotated, Literal
 
 from pydantic import Field, SerializeAsAny, create_model, model_validator
@@ -47,7 +45,7 @@ class SurfaceConfig(_Strict):
     path: str | None = None
     """``shape = "file"``: a closed triangulated surface read with meshio (STL, OBJ, PLY, VTU, Gmsh, OFF); relative to the config file."""
     maxh: Annotated[float, Field(gt=0, le=10)] = 0.15
-    """Target mesh size h of the surface mesh (netgen); DOFs ≈ 33·4π(R/maxh)²."""
+    """Target mesh size h of the surface mesh (netgen); DOFs ≈ 33·4π(R/maxh)² (``lipidflow check`` compares the estimated memory with the machine's)."""
     perturbation: list[PerturbationConfig] = []
     """Radial perturbation r = R + Σ A_lm Y_lm(x̂) with real orthonormal spherical harmonics: a list of tables ``{l, m, amplitude}`` (sphere and ellipsoid)."""
 
@@ -273,27 +271,6 @@ class MetaConfig(_Strict):
     """The version that wrote the resolved config (ignored on input)."""
 
 
-#: measured constants of :func:`estimate_size`
-DOFS_PER_H2 = 33.0 * 4 * math.pi
-BYTES_PER_DOF = 12.5e3
-
-
-def machine_memory() -> float:
-    """Physical memory of this machine in bytes (inf if unknown)."""
-    try:
-        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (ValueError, OSError, AttributeError):
-        return math.inf
-
-
-def estimate_size(cfg) -> tuple[float, float, float]:
-    """(DOFs, peak bytes, machine bytes) of a sphere/ellipsoid run: DOFs ≈ 33·4π(R/maxh)² (NSH; ×1.15 with β)."""
-    sc = cfg.surface
-    R = max(sc.semi_axes())
-    ndof = DOFS_PER_H2 * (R / sc.maxh) ** 2 * (1.15 if cfg.model.name in ("be", "lh") else 1.0)
-    return ndof, ndof * BYTES_PER_DOF, machine_memory()
-
-
 class RunConfig(_Strict):
     """A whole run: the TOML file's tables."""
 
@@ -305,20 +282,6 @@ class RunConfig(_Strict):
     solver: SolverConfig = SolverConfig()
     constraints: ConstraintsConfig = ConstraintsConfig()
     meta: MetaConfig = MetaConfig()
-
-    @model_validator(mode="after")
-    def _fits_in_memory(self):
-        """Refuse a mesh whose linear system cannot fit: DOFs ≈ 33·4π(R/maxh)² (measured 32.1–32.9 for maxh
-        0.3–0.08; R the radius or the largest semi-axis), ≈ 12.5 kB per DOF at the peak (measured at 200k DOFs,
-        docs/numerics.md §16)."""
-        sc = self.surface
-        if sc.shape == "file":
-            return self
-        ndof, need, have = estimate_size(self)
-        if need > 0.8 * have:
-            raise ValueError(f"surface.maxh = {sc.maxh:g} gives about {ndof:.2g} DOFs, needing about "
-                             f"{need / 2**30:.3g} GB; this machine has {have / 2**30:.3g} GB (use a larger maxh)")
-        return self
 
     @model_validator(mode="after")
     def _deflatable(self):

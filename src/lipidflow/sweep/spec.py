@@ -98,15 +98,17 @@ def _flatten(table: dict, prefix: str = "") -> list[tuple[str, Any]]:
     return items
 
 
-def _check_surface_file(cfg, src: str, name: str, seen: set) -> None:
-    """The mesh file of a ``surface.shape = "file"`` run must be readable (each file read once)."""
-    if cfg.surface.shape != "file" or cfg.surface.path in seen:
+def _check_run(cfg, src: str, name: str, meshes: set) -> None:
+    """:func:`~lipidflow.api.check_config` of each run: this machine's memory, the mesh file of a
+    ``surface.shape = "file"`` run (each file read once)."""
+    if cfg.surface.shape == "file" and cfg.surface.path in meshes:
         return
     try:
         check_config(cfg)
     except ConfigError as exc:
         raise ConfigError(f"{src}: run '{name}': {exc}") from None
-    seen.add(cfg.surface.path)
+    if cfg.surface.shape == "file":
+        meshes.add(cfg.surface.path)
 
 
 def _read_base(data: dict, path: Path, src: str) -> tuple[Path, Any, dict]:
@@ -189,6 +191,6 @@ def load_sweep(path: str | Path) -> SweepSpec:
             cfg = load_config(base, list(overrides))
         except ConfigError as exc:
             raise ConfigError(f"{src}: run '{name}': {exc}") from None
-        _check_surface_file(cfg, src, name, meshes)
+        _check_run(cfg, src, name, meshes)
         runs.append(SweepRun(name, params, overrides))
     return SweepSpec(path, base, keys, values, runs, normalise(base_cfg.model_dump(exclude={"meta"})))

@@ -382,7 +382,8 @@ def study_numbers(name: str, spec: dict, run: Path) -> dict:
         rc = load_config(run / "config.toml")
         model = get_model(rc.model.name)(rc.model.params())
         A0 = float(E["area"].iloc[0])
-        num["threshold"] = float(domain_threshold(model, A0))
+        (field,) = [f for f in model.fields() if f.domains is not None]
+        num["threshold"] = float(domain_threshold(field, A0))
         for k in ("contour_length", "lo_domains", "ld_domains", "lo_fraction", "beta_min", "beta_max"):
             num[f"{k}_start"] = float(E[k].iloc[0])
             num[f"{k}_end"] = float(E[k].iloc[-1])

@@ -22,19 +22,25 @@ def field_columns(state: State) -> list[str]:
     return [f"{name}_{stat}" for name in state.fields for stat in ("min", "mean", "max")]
 
 
-#: the domain columns of β (docs/lold.md §5): Lo area fraction, β-threshold contour length, Lo and Ld domain counts
+#: the domain columns of the field that declares Lo/Ld domains (β of BE and LH; docs/lold.md §5): Lo area fraction,
+#: contour length of the level set, Lo and Ld domain counts
 DOMAIN_COLUMNS = ("lo_fraction", "contour_length", "lo_domains", "ld_domains")
 
 
-def diagnostic_columns(model: Model, surface: Surface, state: State, domains: float | None = None) -> list[str]:
+def diagnostic_columns(model: Model, surface: Surface, state: State, domains: dict[str, float] | None = None
+                       ) -> list[str]:
     """Keys of ``evaluate(model, surface, state, domains)``: the common ones, the energy split by term (if more
-    than one), the statistics of the extra fields and, with a threshold ``domains``, the domain columns of β."""
+    than one), the statistics of the extra fields and, with ``domains`` ({field name: Lo/Ld level}, at most one
+    field: the columns carry no field name), the domain columns."""
     parts = list(model.energy_densities(Fields.on(surface, state.V, state.H, state.fields, state.K)))
     cols = list(DIAGNOSTIC_COLUMNS)
     if len(parts) > 1:
         cols += [f"E_{k}" for k in parts]
     cols += field_columns(state)
-    if domains is not None and "beta" in state.fields:
+    if domains:
+        if len(domains) > 1:
+            raise ValueError(f"domain diagnostics for one field only (energy.csv's columns {DOMAIN_COLUMNS} carry no "
+                             f"field name): got {sorted(domains)}")
         cols += list(DOMAIN_COLUMNS)
     return cols
 
@@ -90,14 +96,15 @@ def _vertex_index(surface):
     return cache
 
 
-def evaluate(model: Model, surface: Surface, state: State, domains: float | None = None) -> dict[str, float]:
+def evaluate(model: Model, surface: Surface, state: State, domains: dict[str, float] | None = None
+             ) -> dict[str, float]:
     """Diagnostics on the current surface Γ_h^n with the FE fields (V^n, H^n) (docs/numerics.md §8).
 
     U_H = ∫ κ/2 H² (the paper's plotted quantity; κ = 2L for BE); E_pot = Σ of the model's energy
     densities (with the distributional K_h); E_kin = ∫ ρ/2 ‖V‖²; dissipation = D^n of the last step (computed
     on Γ_h^{n-1}); reduced volume v = V/((4π/3)R_A³), volume_drift = V/V* − 1 (V* the constraint's target, or V⁰
     when the volume is free), pressure_jump Δp and its work rate Δp (V^{n+1} − Vⁿ)/τ of the last step (§17); min/mean/max
-    of every extra field.
+    of every extra field; with ``domains`` ({field name: level}), that field's Lo/Ld domain statistics.
     """
     s, m = surface, model
     f = Fields.on(surface, state.V, state.H, state.fields, state.K)
@@ -128,10 +135,10 @@ def evaluate(model: Model, surface: Surface, state: State, domains: float | None
     for name, gf in state.fields.items():
         lo, hi = field_range(s, gf)
         out.update({f"{name}_min": lo, f"{name}_mean": integ(gf) / out["area"], f"{name}_max": hi})
-    if domains is not None and "beta" in state.fields:
+    for name, level in (domains or {}).items():
         from .domains import domain_stats
 
-        ds = domain_stats(s, state.fields["beta"], domains)
+        ds = domain_stats(s, state.fields[name], level)
         out.update(lo_fraction=ds["area_fraction"], contour_length=ds["contour_length"],
                    lo_domains=float(ds["n_domains"]), ld_domains=float(ds["n_domains_below"]))
     return out

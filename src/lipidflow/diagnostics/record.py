@@ -38,13 +38,15 @@ class EnergyRecord:
 
     def __init__(self, model: Model, surface: Surface, state: State):
         self.model, self.surface, self.state = model, surface, state
-        # the Lo/Ld level of β's domain columns: fixed by the parameters and the initial area (docs/lold.md §5)
-        self.domain_threshold = domain_threshold(model, surface.area()) if "beta" in state.fields else None
-        self.columns = ["step", "t", "dt", *diagnostic_columns(model, surface, state, self.domain_threshold),
+        # the Lo/Ld level of the domain columns of the field that declares them: fixed by the parameters and the
+        # initial area (docs/lold.md §5)
+        self.domain_levels = {f.name: domain_threshold(f, surface.area()) for f in model.fields()
+                              if f.domains is not None}
+        self.columns = ["step", "t", "dt", *diagnostic_columns(model, surface, state, self.domain_levels),
                         "energy_residual", "area_drift"]
 
     def evaluate(self) -> dict:
-        return evaluate(self.model, self.surface, self.state, self.domain_threshold)
+        return evaluate(self.model, self.surface, self.state, self.domain_levels)
 
     def row(self, step: int, t: float, dt: float, diag: dict, residual: float, area_drift: float) -> dict:
         row = {"step": step, "t": t, "dt": dt, **diag, "energy_residual": residual, "area_drift": area_drift}

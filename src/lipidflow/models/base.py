@@ -19,7 +19,7 @@ import ngsolve as ngs
 
 __all__ = ["Fields", "Stress", "Model", "OrderParameterModel", "ScalarField", "ParameterError", "param",
            "document_params",
-           "param_specs", "ParamSpec", "check_bounds", "FluidParams", "TWO_THIRDS"]
+           "param_specs", "ParamSpec", "check_bounds", "FluidParams", "TWO_THIRDS", "BETA_RANGE"]
 
 CF = ngs.CoefficientFunction
 TWO_THIRDS = 2.0 / 3.0
@@ -167,8 +167,15 @@ class ScalarField:
 
     ``mobility`` m, ``diffusion`` L, ``reaction`` g (pointwise, with the lagged φ^*; None for none) and
     ``dissipation`` c: the sub-step adds c‖φ̇‖² to the dissipation rate D (φ̇ = (φ^{n+1} − φ^n)/τ + ∇φ·w^n).
-    ``initial`` is φ⁰ (overridden by ``[initial]`` for β); ``gauss_curvature`` asks the stepper for K_h;
-    ``frozen`` skips the sub-step (φ stays φ⁰).
+    ``initial`` is φ⁰ (a number or a CoefficientFunction), replaced by ``[initial] <name>`` when a config gives
+    one; ``gauss_curvature`` asks the stepper for K_h; ``frozen`` skips the sub-step (φ stays φ⁰).
+
+    What the config and the diagnostics read: ``doc`` (what φ is, for the config reference), ``initial_range``
+    (the closed interval every initial value given in ``[initial]`` must lie in; None: any), and ``domains``
+    (None, or the function (H, K) ↦ level that splits φ into Lo/Ld domains on a surface of constant curvature:
+    the field then has the domain columns of energy.csv, docs/lold.md §5; at most one field of a model).
+    The names of a model's fields, their ``doc`` and ``initial_range`` must not depend on its parameters (the
+    config's ``[initial]`` keys are read from the model at its default parameters).
     """
 
     name: str
@@ -176,9 +183,20 @@ class ScalarField:
     diffusion: float
     reaction: Callable | None = None
     dissipation: float = 0.0
-    initial: float = 0.0
+    initial: Any = 0.0
     gauss_curvature: bool = False
     frozen: bool = False
+    doc: str = ""
+    initial_range: tuple[float, float] | None = None
+    domains: Callable[[float, float], float] | None = None
+
+
+#: the admissible initial β. β = 2S/3 is the normal eigenvalue of the uniaxial Q = S(ν⊗ν − Id/3) (paper eq.
+#: QAnsatz), and the scalar order of a uniaxial Q-tensor lies in S ∈ [−1/2, 1] (all molecules in the tangent
+#: plane … all along ν), so β ∈ [−1/3, 2/3]. The interval is widened by 10 % of 2/3 at both ends, because the
+#: models' Landau energies do not confine β to it: their equilibria lie above 2/3 (the LH benchmark relaxes to
+#: 0.6829 and its runs reach 0.703, docs/numerics.md §12, I11), and a run must be able to start from such a state.
+BETA_RANGE = (-1.0 / 3.0 - TWO_THIRDS / 10, TWO_THIRDS + TWO_THIRDS / 10)
 
 
 # ---------------------------------------------------------------------------------------------- stresses
@@ -277,7 +295,20 @@ class OrderParameterModel(Model):
     def molecular_g(self, beta, H, K) -> CF:
         """g in the molecular force L Δβ + β g(β; H, K) (pointwise; lagged in the Picard step)."""
 
+    def effective_well(self, H: float, K: float):
+        """The double well of β at fixed curvature (H, K) (:class:`~lipidflow.models.wells.EffectiveWell`), or
+        None if the model has none; BE and LH return theirs."""
+        return None
+
+    def domain_level(self, H: float, K: float) -> float:
+        """The β level of the Lo/Ld domain diagnostics at fixed curvature: the midpoint β_o/2 of the two minima of
+        :meth:`effective_well`, or 1/3 (half the ordered 2/3) when the well has no second minimum."""
+        well = self.effective_well(H, K)
+        return well.threshold if well is not None and well.has_two_minima else TWO_THIRDS / 2
+
     def fields(self) -> list[ScalarField]:
         m = self.m_beta
         return [ScalarField("beta", mobility=m, diffusion=self.L, reaction=self.molecular_g, dissipation=1.5 * m,
-                            initial=TWO_THIRDS, gauss_curvature=True, frozen=self.freeze_beta)]
+                            initial=TWO_THIRDS, gauss_curvature=True, frozen=self.freeze_beta,
+                            doc="order parameter β, the normal eigenvalue of Q = β(ν⊗ν − P/2)",
+                            initial_range=BETA_RANGE, domains=self.domain_level)]

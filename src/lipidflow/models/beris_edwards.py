@@ -10,8 +10,9 @@ from ..discretization.surface_ops import grad_s
 from .base import Fields, FluidParams, OrderParameterModel, ParameterError, Stress, check_bounds, document_params, param
 from .landau_helfrich import MaterialImmobility, NematicViscous
 from .registry import register_model
+from .wells import EffectiveWell
 
-__all__ = ["BEParams", "check_be", "BEElastic", "SurfaceBerisEdwards"]
+__all__ = ["BEParams", "check_be", "be_well", "BEElastic", "SurfaceBerisEdwards"]
 
 
 @document_params
@@ -42,6 +43,11 @@ def check_be(p: BEParams) -> None:
     if not (p.c > 0 or (p.c == 0 and p.b == 0 and p.a >= 0)):
         raise ParameterError(f"bounded-below thermotropic energy needs c > 0 (or c = b = 0, a >= 0): a = {p.a:g}, "
                              f"b = {p.b:g}, c = {p.c:g}")
+
+
+def be_well(p, H: float, K: float) -> EffectiveWell:
+    """BE (eq. BE_R3): the bending terms 9L/4 (H² − 2K) β² add 3L/2 (H² − 2K) to a."""
+    return EffectiveWell(p.a + 1.5 * p.L * (H**2 - 2 * K), p.b, p.c, p.L)
 
 
 class BEElastic(Stress):
@@ -124,6 +130,10 @@ class SurfaceBerisEdwards(OrderParameterModel):
     def helfrich_kappa(self) -> float:
         """κ = 2L (eq. consistency), so that U_H = ∫ L H² as in Fig. results."""
         return 2 * self.params.L
+
+    def effective_well(self, H: float, K: float) -> EffectiveWell:
+        """The double well of β at fixed curvature (H, K): :func:`be_well`."""
+        return be_well(self.params, H, K)
 
     def molecular_g(self, beta, H, K):
         """Non-Laplacian molecular force of eq. BE_mol divided by β: −3L(H² − 2K) − (2a + bβ + 3cβ²).

@@ -11,8 +11,9 @@ from ..discretization.surface_ops import E, grad_s, n_of
 from .base import (TWO_THIRDS, Fields, FluidParams, OrderParameterModel, ParameterError, Stress, check_bounds,
                    document_params, param)
 from .registry import register_model
+from .wells import EffectiveWell
 
-__all__ = ["LHParams", "check_lh", "lh_to_ldg", "lh_to_be_coefficients", "double_well", "lh_energy_density", "NematicViscous", "LH1", "LH0", "MaterialImmobility",
+__all__ = ["LHParams", "check_lh", "lh_to_ldg", "lh_to_be_coefficients", "lh_well", "double_well", "lh_energy_density", "NematicViscous", "LH1", "LH0", "MaterialImmobility",
            "LHGaussian", "HydrodynamicSurfaceLandauHelfrich"]
 
 
@@ -88,6 +89,15 @@ def lh_to_be_coefficients(a_hat: float, varpi: float) -> tuple[float, float, flo
     """(a, b, c) of eq. consistency: a = 2â/27, b = −2â/3 − 27ϖ, c = 2â/9 + 27ϖ/2 (the double well as BE's
     thermotropic energy)."""
     return 2 * a_hat / 27, -2 * a_hat / 3 - 27 * varpi, 2 * a_hat / 9 + 27 * varpi / 2
+
+
+def lh_well(p, H: float, K: float) -> EffectiveWell:
+    """LH (eq. LH): f_{ϖ,â} as in eq. consistency plus 9/4 β² (κ/2 (H − u₀(β))² − κ̄K), u₀ = Ĥ0 + 3/2 ΔH β:
+    a += 3κ/4 (H − Ĥ0)² − 3κ̄K/2, b += −27κ/4 (H − Ĥ0) ΔH, c += 9κ/4 ΔH², ΔH = H0 − Ĥ0."""
+    a, b, c = lh_to_be_coefficients(p.a_hat, p.varpi)
+    h, d = H - p.H0_hat, p.H0 - p.H0_hat
+    return EffectiveWell(a + 0.75 * p.kappa * h**2 - 1.5 * p.kappa_bar * K, b - 6.75 * p.kappa * h * d,
+                         c + 2.25 * p.kappa * d**2, p.L)
 
 
 def double_well(beta, varpi: float, a_hat: float):
@@ -253,6 +263,10 @@ class HydrodynamicSurfaceLandauHelfrich(OrderParameterModel):
         p = self.params
         return [NematicViscous(p.upsilon, p.xi), LH1(p.L), LH0(p.kappa, p.H0, p.H0_hat),
                 MaterialImmobility(p.M, p.delta), LHGaussian(p.kappa_bar)]
+
+    def effective_well(self, H: float, K: float) -> EffectiveWell:
+        """The double well of β at fixed curvature (H, K): :func:`lh_well`."""
+        return lh_well(self.params, H, K)
 
     def molecular_g(self, beta, H, K):
         """The g of ω_0 + ω_κ̄ + ω_dw = β g(β; H, K) (Table quantities_full_R3_mol; docs/numerics.md §4).

@@ -21,8 +21,7 @@ from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
 from lipidflow.cli import app
-from lipidflow.config import RunConfig, model_config_class
-from lipidflow.geometry.initial_fields import BetaField
+from lipidflow.config import InitialSection, RunConfig, initial_config_class, model_config_class
 from lipidflow.models import get_model, param_specs, registry
 
 
@@ -139,11 +138,32 @@ def config_reference() -> str:
         if name == "model":
             out += _model_reference()
             continue
-        section = f.annotation
-        for key, model, rows in _tables(section, name):
+        tables = _initial_tables() if name == "initial" else _tables(f.annotation, name)
+        for key, model, rows in tables:
             head = f"[[{key[:-2]}]]" if key.endswith("[]") else f"[{key}]"  # TOML's array of tables
             out += [f"## `{head}`", "", _cell(model.__doc__ or ""), "", _table_md(rows)]
     return "\n".join(out)
+
+
+def _initial_tables():
+    """``[initial]``: the V⁰ rows, one row per field name of the registered models (naming the models that have
+    it), then the sub-tables of the fields' table form."""
+    declared: dict[str, tuple] = {}   # field name -> (its config field, the models declaring it)
+    for mname in sorted(registry()):
+        for name, f in initial_config_class(mname).model_fields.items():
+            if name not in InitialSection.model_fields:
+                declared.setdefault(name, (f, []))[1].append(f'"{mname}"')
+    (_, base, rows), *_ = _tables(InitialSection, "initial")
+    subs = []
+    for name, (f, models) in declared.items():
+        text, bounds = _describe(f.annotation)
+        bounds += [(f.json_schema_extra or {}).get("allowed", "")]   # the range the field declares
+        rows.append((f"initial.{name}", text, _default(f), "; ".join(filter(None, bounds)),
+                     f"{f.description} Models: {', '.join(models)}."))
+        for sub in _submodels(f.annotation):
+            subs += list(_tables(sub, f"initial.{name}"))
+    yield "initial", base, rows
+    yield from subs
 
 
 def _model_reference() -> list[str]:

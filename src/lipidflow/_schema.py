@@ -28,7 +28,7 @@ def closed_range(lo: int, hi: int):
 
 class HarmonicTerm(_Strict):
     """One term A_lm Y_lm(x̂) of a real orthonormal harmonic expansion: ``[surface] perturbation`` (of the radius)
-    and ``[initial.beta] perturbation`` (of β⁰)."""
+    and ``[initial.<field>] perturbation`` (of a field's initial value)."""
 
     l: Annotated[int, closed_range(0, 60)]
     """Degree l of Y_lm."""

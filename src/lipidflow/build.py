@@ -11,7 +11,7 @@ import ngsolve as ngs
 from ._version import __version__
 from .config import ConfigError, RunConfig
 from .geometry import surfaces
-from .geometry.initial_fields import beta_initial_cf
+from .geometry.initial_fields import initial_field_cf
 from .io.checkpoint import config_fingerprint, load_checkpoint
 from .io.rundir import RunDir
 from .io.writers import (CheckpointWriter, EnergyWriter, PlotWriter, Progress, SummaryWriter, TimingsWriter,
@@ -155,12 +155,15 @@ def build_volume_constraint(cfg: RunConfig, surface) -> VolumeConstraint | None:
     return VolumeConstraint(cc.reduced_volume, cc.deflation_time or 0.0, cc.volume_compliance)
 
 
-def initial_values(cfg: RunConfig, stepper: ALEStepper) -> dict:
+def initial_values(cfg: RunConfig, model, surface) -> dict:
+    """The keyword arguments of ``Simulation.initialize``: V⁰ of ``[initial]`` and the initial value (a number or a
+    CoefficientFunction on ``surface``) of each field of ``model`` that ``[initial]`` gives by name; the others
+    start at their declared value."""
     ic = cfg.initial
-    out = {"velocity": ic.velocity, "angular_velocity": ic.angular_velocity}
-    if "beta" in stepper.state.fields:
-        out["beta"] = beta_initial_cf(ic.beta, stepper.surface)
-    return out
+    declared = {f.name: f.initial for f in model.fields()}
+    return {"velocity": ic.velocity, "angular_velocity": ic.angular_velocity,
+            **{name: initial_field_cf(value, surface, mean=declared[name])
+               for name, value in ic.field_values().items()}}
 
 
 def _schedule(oc, what: str):
@@ -293,5 +296,5 @@ def build_simulation(cfg: RunConfig, out: Path | str | None = None, *, resume: b
     if ckpt is not None:
         sim.restore(*ckpt)
     else:
-        sim.initialize(**initial_values(cfg, stepper))
+        sim.initialize(**initial_values(cfg, model, surface))
     return sim

@@ -92,10 +92,21 @@ def _open_runs(paths: list[Path]):
     return runs
 
 
-#: the final values ``info`` prints (those present in summary.json)
+#: the final values ``info`` prints (those present in summary.json); the fields' statistics follow the radius
 INFO_KEYS = ("U_H", "E_total", "area", "area_drift", "volume", "reduced_volume", "volume_drift", "pressure_jump",
-             "radius_equivalent", "beta_min", "beta_mean", "beta_max", "min_angle_deg", "max_speed",
-             "max_energy_increase", "dt_final")
+             "radius_equivalent", "min_angle_deg", "max_speed", "max_energy_increase", "dt_final")
+
+
+def _field_names(summary: dict) -> list[str]:
+    """The model's fields in a summary: every ``<name>`` with numbers ``<name>_min`` and ``<name>_max``."""
+    return [k[:-4] for k, v in summary.items() if k.endswith("_min") and isinstance(v, (int, float))
+            and isinstance(summary.get(k[:-4] + "_max"), (int, float))]
+
+
+def _info_keys(summary: dict) -> list[str]:
+    i = INFO_KEYS.index("radius_equivalent") + 1
+    stats = [f"{n}_{s}" for n in _field_names(summary) for s in ("min", "mean", "max")]
+    return [*INFO_KEYS[:i], *stats, *INFO_KEYS[i:]]
 
 
 @app.command()
@@ -122,7 +133,7 @@ def info(run_dir: Annotated[Path, typer.Argument(help="run folder", show_default
     for line in diff:
         typer.echo(f"    {line}")
     typer.echo("  final values:")
-    for k in INFO_KEYS:
+    for k in _info_keys(s):
         if isinstance(s.get(k), (int, float)):
             typer.echo(f"    {k} = {s[k]:.6g}")
 
@@ -244,9 +255,9 @@ def figure_results_cmd(
     except KeyboardInterrupt:
         _fail(f"interrupted; outputs so far kept in '{out}'", EXIT_INTERRUPTED)
     for name, s in res["runs"].items():
-        beta = f", beta in [{s['beta_min']:.4f}, {s['beta_max']:.4f}]" if "beta_min" in s else ""
+        ranges = "".join(f", {n} in [{s[n + '_min']:.4f}, {s[n + '_max']:.4f}]" for n in _field_names(s))
         typer.echo(f"{name}: {res['plan'][name]}, t={s['t']:.4g}, U_H={s['U_H']:.5g}, "
-                   f"R_eq={s['radius_equivalent']:.5f}{beta}")
+                   f"R_eq={s['radius_equivalent']:.5f}{ranges}")
     typer.echo(f"figure: {res['figure'][0]} (+ .pdf) in {res['wall_time_s']:.0f} s")
 
 

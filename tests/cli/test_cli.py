@@ -112,12 +112,24 @@ BAD = [
     ("ellipsoid without kind", "[surface]\nshape = 'ellipsoid'\nreduced_volume = 0.8\n", [], "kind"),
     ("ellipsoid axes and v", "[surface]\nshape = 'ellipsoid'\naxes = [1.0, 1.0, 2.0]\nreduced_volume = 0.8\n"
      "kind = 'prolate'\n", [], "either axes"),
-    ("patch outside the surface", "[initial.beta]\npatch = { direction = [0.0, 0.0, 1.0], radius_deg = 200.0, "
-     "value = 0.5, width_deg = 5.0 }\n", [], "initial.beta.patch.radius_deg"),
-    ("patch without direction", "[initial.beta]\npatch = { direction = [0.0, 0.0, 0.0], radius_deg = 30.0, "
-     "value = 0.5, width_deg = 5.0 }\n", [], "initial.beta.patch.direction"),
-    ("negative noise", "[initial.beta]\nnoise = -0.1\n", [], "initial.beta.noise"),
-    ("beta not a number", "[initial]\nbeta = 'high'\n", [], "initial.beta"),
+    ("patch outside the surface", "[model]\nname = 'be'\n[initial.beta]\npatch = { direction = [0.0, 0.0, 1.0], "
+     "radius_deg = 200.0, value = 0.5, width_deg = 5.0 }\n", [], "initial.beta.patch.radius_deg"),
+    ("patch without direction", "[model]\nname = 'lh'\n[initial.beta]\npatch = { direction = [0.0, 0.0, 0.0], "
+     "radius_deg = 30.0, value = 0.5, width_deg = 5.0 }\n", [], "initial.beta.patch.direction"),
+    ("negative noise", "[model]\nname = 'be'\n[initial.beta]\nnoise = -0.1\n", [], "initial.beta.noise"),
+    ("beta not a number", "[model]\nname = 'be'\n[initial]\nbeta = 'high'\n", [], "initial.beta"),
+    # β = 2S/3 of the Q-tensor ansatz: S in [-1/2, 1], with a 10 % margin of 2/3 (models/base.py BETA_RANGE)
+    ("beta mean 2", "[model]\nname = 'be'\n[initial.beta]\nmean = 2.0\n", [],
+     "initial.beta: must be in [-0.4, 0.7333]"),
+    ("beta mean -1", "[model]\nname = 'lh'\n[initial.beta]\nmean = -1.0\n", [],
+     "initial.beta: must be in [-0.4, 0.7333]"),
+    ("beta noise 2", "[model]\nname = 'lh'\n[initial.beta]\nnoise = 2.0\n", [],
+     "initial.beta: must be in [-0.4, 0.7333]"),
+    ("uniform beta 2 by --set", "[model]\nname = 'be'\n", ["--set", "initial.beta=2"],
+     "initial.beta: must be in [-0.4, 0.7333]"),
+    ("beta for NSH", "[initial]\nbeta = 0.5\n", [], "initial.beta: model 'nsh' has no field 'beta'"),
+    ("beta table for NSH", "[initial.beta]\nmean = 0.5\n", [], "initial.beta: model 'nsh' has no field 'beta'"),
+    ("--set beta for NSH", "", ["--set", "initial.beta=0.5"], "model 'nsh' has no field 'beta'"),
     ("perturbation folds the sphere", "[surface]\nperturbation = [ { l = 5, m = 3, amplitude = 5.0 } ]\n", [],
      "surface would fold"),
     ("perturbation folds the ellipsoid", "[surface]\nshape = 'ellipsoid'\naxes = [1.0, 1.0, 0.3]\n"

@@ -151,7 +151,8 @@ def test_results_configs_are_the_papers():
         assert c.surface.maxh == 0.1 and c.time.dt == 1e-3 and c.time.t_end == 10.0
         assert [(p.l, p.m, p.amplitude) for p in c.surface.perturbation] == [(5, 3, 0.5)]
         assert c.model.xi == 0 and c.model.upsilon == c.model.M == c.model.rho == 1.0
-        assert c.initial.beta == pytest.approx(TWO_THIRDS) and c.initial.velocity == [0, 0, 0]
+        assert c.initial.field_values() == ({} if c.model.name == "nsh" else {"beta": TWO_THIRDS})
+        assert c.initial.velocity == [0, 0, 0]
     be, lh = cfgs["be"].model, cfgs["lh"].model
     assert (be.a, be.b, be.c, be.L) == (0.0, -27.0, 13.5, 0.1)
     assert (lh.a_hat, lh.varpi, lh.kappa, lh.kappa_bar, lh.H0, lh.H0_hat, lh.L) == (0, 1, 0.2, 0.2, -1.77, 0, 0.1)

@@ -1,5 +1,6 @@
 """Print every key the config accepts with its default (JSON), walked from pydantic's JSON schema independently
-of the docs generator (which reads the field annotations), and each registered model's JSON schema.
+of the docs generator (which reads the field annotations; ``[model]`` and ``[initial]`` of every registered
+model), and each registered model's JSON schema.
 Run in a fresh interpreter by tests/docs/test_site.py."""
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import json
 def schema_keys() -> dict[str, object]:
     """Every key the config accepts, with its default, walked from pydantic's JSON schema (independently of the
     generator, which reads the field annotations)."""
-    from lipidflow.config import RunConfig, model_config_class
+    from lipidflow.config import RunConfig, initial_config_class, model_config_class
     from lipidflow.models import registry
 
     out: dict[str, object] = {}
@@ -34,9 +35,10 @@ def schema_keys() -> dict[str, object]:
         if section == "model":
             continue
         walk(full["$defs"][ref["$ref"].split("/")[-1]] if "$ref" in ref else ref, full["$defs"], section)
-    for name in registry():
-        s = model_config_class(name).model_json_schema()
-        walk(s, s.get("$defs", {}), "model")
+    for name in registry():   # [model] and [initial] depend on the model
+        for section, cls in (("model", model_config_class(name)), ("initial", initial_config_class(name))):
+            s = cls.model_json_schema()
+            walk(s, s.get("$defs", {}), section)
     return out
 
 

@@ -1,4 +1,5 @@
-"""Non-uniform initial β⁰: the ``[initial] beta`` schema (float or table) and its CoefficientFunction."""
+"""Initial values of a model's field: the ``[initial] <field>`` schema (float or table; β of BE and LH in the
+config tests), the range a field declares, and the CoefficientFunction."""
 from __future__ import annotations
 
 import math
@@ -10,17 +11,20 @@ import pytest
 import tomli_w
 from pydantic import ValidationError
 
-from lipidflow.config import _format, _Strict
+import lipidflow
+from lipidflow.config import _format, _Strict, initial_config_class, parse_config
 from lipidflow.diagnostics.energies import field_range
 from lipidflow.discretization.spaces import scalar_p2, vector_p2
-from lipidflow.geometry.initial_fields import BetaField, BetaInitial, BetaPatch, beta_initial_cf, surface_centroid
+from lipidflow.geometry.initial_fields import (InitialPatch, InitialTable, InitialValue, initial_field_cf,
+                                              initial_value_range, surface_centroid)
+from lipidflow.models.base import BETA_RANGE, TWO_THIRDS
 from lipidflow.geometry.surfaces import sphere
 
 Y10_MAX = math.sqrt(3.0 / (4.0 * math.pi))
 
 
 class _Initial(_Strict):
-    beta: BetaInitial = 2.0 / 3.0
+    beta: InitialValue = 2.0 / 3.0
 
 
 def _error(beta) -> str:
@@ -56,12 +60,12 @@ def test_table_from_toml_and_round_trip():
     """
     cfg = _Initial.model_validate(tomllib.loads(text)["initial"])
     b = cfg.beta
-    assert isinstance(b, BetaField) and b.mean == 0.6 and b.seed == 7
+    assert isinstance(b, InitialTable) and b.mean == 0.6 and b.seed == 7
     assert b.perturbation[0].m == -1 and b.patch.radius_deg == 30.0 and b.all_patches() == [b.patch]
     dumped = tomllib.loads(tomli_w.dumps(cfg.model_dump(exclude_none=True)))
     assert _Initial.model_validate(dumped) == cfg
     assert _Initial.model_validate({"beta": b}).beta is b
-    assert _Initial.model_validate({"beta": {}}).beta == BetaField()
+    assert _Initial.model_validate({"beta": {}}).beta == InitialTable()
 
 
 @pytest.mark.parametrize("beta, message", [
@@ -79,8 +83,8 @@ def test_table_from_toml_and_round_trip():
     ({"perturbation": [{"l": 1, "m": 2, "amplitude": 0.1}]}, "initial.beta.perturbation.0: |m| must be <= l"),
     ({"perturbation": [{"l": 61, "m": 0, "amplitude": 0.1}]}, "initial.beta.perturbation.0.l: must be in [0, 60]"),
     ({"mean": float("nan")}, "initial.beta.mean: Input should be a finite number"),
-    (True, "initial.beta: must be a number (uniform β⁰) or a table"),
-    ("high", "initial.beta: must be a number (uniform β⁰) or a table"),
+    (True, "initial.beta: must be a number (uniform) or a table"),
+    ("high", "initial.beta: must be a number (uniform) or a table"),
 ])
 def test_rejected(beta, message):
     err = _error(beta)
@@ -89,7 +93,49 @@ def test_rejected(beta, message):
 
 def test_patch_model_direct():
     with pytest.raises(ValidationError):
-        BetaPatch(direction=[0.0, 0.0, 0.0], radius_deg=10.0, value=1.0, width_deg=1.0)
+        InitialPatch(direction=[0.0, 0.0, 0.0], radius_deg=10.0, value=1.0, width_deg=1.0)
+
+
+def test_value_range_encloses_the_table():
+    assert initial_value_range(0.25, TWO_THIRDS) == (0.25, 0.25)
+    a = 0.1
+    lo, hi = initial_value_range(InitialTable(perturbation=[{"l": 1, "m": 0, "amplitude": a}]), 0.5)
+    assert lo == pytest.approx(0.5 - a * Y10_MAX, abs=1e-4 * a) and hi == pytest.approx(0.5 + a * Y10_MAX, abs=1e-4 * a)
+    table = InitialTable(mean=0.1, patches=[_patch(value=0.6), _patch(value=-0.2)], noise=0.05)
+    assert initial_value_range(table, TWO_THIRDS) == pytest.approx((-0.25, 0.65))
+
+
+# --- [initial] of a model: its fields' keys and declared ranges --------------------------------------------------
+def _config_error(model: str, initial) -> str:
+    with pytest.raises(lipidflow.ConfigError) as exc:
+        parse_config({"model": {"name": model}, "initial": initial})
+    assert "\n" not in str(exc.value)
+    return str(exc.value)
+
+
+def test_initial_keys_are_the_fields_of_the_model():
+    assert set(initial_config_class("be").model_fields) == {"velocity", "angular_velocity", "beta"}
+    assert set(initial_config_class("nsh").model_fields) == {"velocity", "angular_velocity"}
+    cfg = parse_config({"model": {"name": "lh"}})
+    assert cfg.initial.beta is None and cfg.initial.field_values() == {}      # unset: the model's β⁰ = 2/3
+    cfg = parse_config({"model": {"name": "lh"}, "initial": {"beta": 0.6829}})  # the LH equilibrium (BETA_RANGE)
+    assert cfg.initial.field_values() == {"beta": 0.6829}
+    for initial in ({"beta": 0.5}, {"beta": {"mean": 0.5}}):
+        assert _config_error("nsh", initial) == ("config: initial.beta: model 'nsh' has no field 'beta' ([initial] "
+                                                 "takes velocity, angular_velocity)")
+
+
+@pytest.mark.parametrize("model", ["be", "lh"])
+@pytest.mark.parametrize("beta, got", [
+    (2.0, "got 2"), (-1.0, "got -1"), ({"mean": 2.0}, "the table's values reach [2, 2]"),
+    ({"mean": -1.0}, "the table's values reach [-1, -1]"), ({"noise": 2.0}, "the table's values reach [-1.333, 2.667]"),
+    ({"mean": 0.0, "patch": _patch(value=0.9)}, "the table's values reach [0, 0.9]"),
+])
+def test_initial_beta_outside_the_q_tensor_range_is_refused(model, beta, got):
+    lo, hi = BETA_RANGE
+    assert (lo, hi) == pytest.approx((-0.4, 0.7333), abs=1e-4)    # [−1/3, 2/3] widened by 10 % of 2/3
+    assert _config_error(model, {"beta": beta}) == (f"config: initial.beta: must be in [-0.4, 0.7333], the range "
+                                                    f"model '{model}' declares for beta ({got})")
 
 
 # --- the CoefficientFunction -----------------------------------------------------------------------------------
@@ -109,17 +155,17 @@ def _mean(surface, cf):
 
 
 def test_float_spec_is_a_float(surf):
-    assert beta_initial_cf(0.5, surf) == 0.5
+    assert initial_field_cf(0.5, surf) == 0.5
 
 
 def test_mean_only_is_constant(surf):
-    lo, hi = field_range(surf, _p2(surf, beta_initial_cf(BetaField(mean=0.3), surf)))
+    lo, hi = field_range(surf, _p2(surf, initial_field_cf(InitialTable(mean=0.3), surf)))
     assert lo == pytest.approx(0.3, abs=1e-12) and hi == pytest.approx(0.3, abs=1e-12)
 
 
 def test_harmonic_l1(surf):
     a = 0.1
-    gf = _p2(surf, beta_initial_cf(BetaField(perturbation=[{"l": 1, "m": 0, "amplitude": a}]), surf))
+    gf = _p2(surf, initial_field_cf(InitialTable(perturbation=[{"l": 1, "m": 0, "amplitude": a}]), surf, TWO_THIRDS))
     assert _mean(surf, gf) == pytest.approx(2 / 3, abs=1e-6)            # Y_10 has zero mean
     lo, hi = field_range(surf, gf)
     assert hi == pytest.approx(2 / 3 + a * Y10_MAX, abs=1e-3 * a)
@@ -127,8 +173,8 @@ def test_harmonic_l1(surf):
 
 
 def test_hemisphere_patch(surf):
-    spec = BetaField(mean=0.2, patch=_patch(direction=[0, 0, 3], radius_deg=90.0, width_deg=2.0))
-    cf = beta_initial_cf(spec, surf)
+    spec = InitialTable(mean=0.2, patch=_patch(direction=[0, 0, 3], radius_deg=90.0, width_deg=2.0))
+    cf = initial_field_cf(spec, surf)
     assert _mean(surf, cf) == pytest.approx(0.6, abs=1e-3)              # (value + bg)/2 = (1 + 0.2)/2
     assert _mean(surf, _p2(surf, cf)) == pytest.approx(0.6, abs=5e-3)
     assert float(surf.integrate(cf * ngs.IfPos(ngs.z - 0.5, 1.0, 0.0))) / \
@@ -136,17 +182,17 @@ def test_hemisphere_patch(surf):
 
 
 def test_later_patch_overrides(surf):
-    spec = BetaField(mean=0.2, patch=_patch(radius_deg=90.0, value=1.0),
+    spec = InitialTable(mean=0.2, patch=_patch(radius_deg=90.0, value=1.0),
                      patches=[_patch(radius_deg=90.0, value=0.2)])
     assert [p.value for p in spec.all_patches()] == [1.0, 0.2]
     cap = ngs.IfPos(ngs.z - 0.5, 1.0, 0.0)    # well inside both caps (θ < 60°): the later patch's value
-    cf = beta_initial_cf(spec, surf)
+    cf = initial_field_cf(spec, surf)
     assert float(surf.integrate(cf * cap)) / float(surf.integrate(cap)) == pytest.approx(0.2, abs=1e-5)
 
 
 def test_noise_reproducible_bounded_and_seeded(surf):
     def values(seed, noise=0.05):
-        gf = _p2(surf, beta_initial_cf(BetaField(mean=0.5, noise=noise, seed=seed), surf))
+        gf = _p2(surf, initial_field_cf(InitialTable(mean=0.5, noise=noise, seed=seed), surf))
         ir = ngs.IntegrationRule([(0, 0), (1, 0), (0, 1), (0.5, 0), (0.5, 0.5), (0, 0.5), (1 / 3, 1 / 3)], [0] * 7)
         return np.asarray(gf(surf.mesh.MapToAllElements({ngs.ET.TRIG: ir}, ngs.BND))).ravel()
 
@@ -163,8 +209,9 @@ def test_centroid_follows_the_surface():
     s.move(shift.vec)
     assert surface_centroid(s) == pytest.approx((0.5, -0.25, 2.0), abs=1e-6)
     a = 0.1
-    gf = _p2(s, beta_initial_cf(BetaField(perturbation=[{"l": 1, "m": 0, "amplitude": a}]), s))
+    gf = _p2(s, initial_field_cf(InitialTable(perturbation=[{"l": 1, "m": 0, "amplitude": a}]), s, TWO_THIRDS))
     assert _mean(s, gf) == pytest.approx(2 / 3, abs=1e-6)
     assert field_range(s, gf)[1] == pytest.approx(2 / 3 + a * Y10_MAX, abs=2e-3 * a)
-    gf0 = _p2(s, beta_initial_cf(BetaField(perturbation=[{"l": 1, "m": 0, "amplitude": a}]), s, centroid=(0, 0, 0)))
+    gf0 = _p2(s, initial_field_cf(InitialTable(perturbation=[{"l": 1, "m": 0, "amplitude": a}]), s, TWO_THIRDS,
+                                  centroid=(0, 0, 0)))
     assert field_range(s, gf0)[0] > 2 / 3 + 0.5 * a * Y10_MAX   # x̂ about the origin: all in the upper half

@@ -1,5 +1,6 @@
 """Config files: TOML in (:func:`read_toml`, :func:`load_config`), validation of the tables into a
-:class:`~lipidflow.config.schema.RunConfig` with one-line errors (:func:`parse_config`), TOML out (:func:`dump_config`)."""
+:class:`~lipidflow.config.schema.RunConfig` with one-line errors (:func:`parse_config`), TOML out
+(:func:`dump_config`)."""
 from __future__ import annotations
 
 import tomllib
@@ -11,7 +12,9 @@ from pydantic import ValidationError
 from .._version import __version__
 from ..models import registry
 from .overrides import apply_overrides
-from .schema import ConfigError, ModelSection, RunConfig, model_config_class
+from .errors import ConfigError
+from .model_tables import InitialSection, ModelSection, initial_config_class, model_config_class, unknown_initial_key
+from .schema import RunConfig
 
 __all__ = ["parse_config", "read_toml", "load_config", "dump_config"]
 
@@ -48,6 +51,22 @@ def _model_section(model, source: str) -> ModelSection:
         raise ConfigError(_format(err, source, "model")) from None
 
 
+def _initial_section(initial, model: ModelSection, source: str) -> InitialSection:
+    """``[initial]`` validated by the class of the model (its fields' keys); a key of no field is named as such."""
+    if isinstance(initial, InitialSection):
+        return initial
+    if not isinstance(initial, dict):
+        raise ConfigError(f"{source}: initial: must be a table (got {initial!r})")
+    cls = initial_config_class(model.name)
+    for key in initial:
+        if key not in cls.model_fields:
+            raise ConfigError(f"{source}: initial.{key}: {unknown_initial_key(model.name, key)}")
+    try:
+        return cls.model_validate(initial)
+    except ValidationError as err:
+        raise ConfigError(_format(err, source, "initial")) from None
+
+
 def parse_config(data: dict, source: str = "config") -> RunConfig:
     """Validate a config dict into a :class:`RunConfig`.
 
@@ -55,7 +74,8 @@ def parse_config(data: dict, source: str = "config") -> RunConfig:
     ----------
     data : dict
         The tables of a config, as read from TOML or built in code (not modified). A missing ``[model]`` is the
-        default model ``name = "nsh"``; ``data["model"]`` may also be a ``ModelSection`` instance.
+        default model ``name = "nsh"``; ``data["model"]`` may also be a ``ModelSection`` instance, ``data["initial"]``
+        an instance of the model's ``[initial]`` class (:func:`~lipidflow.config.initial_config_class`).
     source : str, default "config"
         What the data came from; it starts every error message.
 
@@ -68,7 +88,8 @@ def parse_config(data: dict, source: str = "config") -> RunConfig:
     ------
     ConfigError
         With one line on the first problem: an unknown or missing key, a value of the wrong type or out of its
-        bounds, an unknown ``model.name``, a parameter regime the model refuses, or (``surface.shape = "file"``)
+        bounds, an unknown ``model.name``, a parameter regime the model refuses, an ``[initial]`` key that is not a
+        field of the model, an initial value outside the range its field declares, or (``surface.shape = "file"``)
         a ``surface.path`` that is not an existing file. Non-finite numbers are rejected by the schema
         (``allow_inf_nan=False``).
     lipidflow.models.registry.PluginError
@@ -91,6 +112,7 @@ def parse_config(data: dict, source: str = "config") -> RunConfig:
     """
     data = dict(data)
     data["model"] = _model_section(data.get("model", {}), source)
+    data["initial"] = _initial_section(data.get("initial", {}), data["model"], source)
     try:
         cfg = RunConfig.model_validate(data)
     except ValidationError as err:

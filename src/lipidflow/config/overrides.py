@@ -6,7 +6,9 @@ import copy
 import tomllib
 from typing import Any
 
-from .schema import ConfigError, RunConfig, model_config_class
+from .errors import ConfigError
+from .model_tables import initial_config_class, model_config_class, unknown_initial_key
+from .schema import RunConfig
 
 __all__ = ["apply_overrides"]
 
@@ -41,12 +43,13 @@ def apply_overrides(data: dict, overrides: dict | list[str] | tuple, source: str
     ConfigError
         If a string has no ``=``; a key is not ``table.key`` with a known table (``surface``, ``model``,
         ``initial``, ``time``, ``output``, ``solver``, ``constraints``) and one of its keys (for ``model``: a key
-        of the named model); or the key's table in ``data`` is not a table.
+        of the named model; for ``initial``: velocity, angular_velocity or a field of the named model); or the
+        key's table in ``data`` is not a table.
 
     Notes
     -----
-    A ``model.*`` key must be a parameter of the model named in the data at that point (``"nsh"`` without a
-    name): put ``model.name`` first when changing the model.
+    A ``model.*`` key must be a parameter, an ``initial.*`` key V⁰ or a field of the model named in the data at
+    that point (``"nsh"`` without a name): put ``model.name`` first when changing the model.
 
     Examples
     --------
@@ -69,6 +72,8 @@ def apply_overrides(data: dict, overrides: dict | list[str] | tuple, source: str
     for key, value in items:
         parts = key.split(".")
         if not _known_key(parts, data):
+            if parts[0] == "initial" and len(parts) == 2 and _initial_class(data) is not None:
+                raise ConfigError(f"{label} '{key}': {unknown_initial_key(_model_name(data), parts[1])}")
             raise ConfigError(f"{label} '{key}': unknown key (tables: surface, model, initial, time, output, solver, "
                               "constraints)")
         node = data
@@ -87,16 +92,30 @@ def apply_overrides(data: dict, overrides: dict | list[str] | tuple, source: str
     return data
 
 
+def _model_name(data: dict):
+    return (data.get("model") or {}).get("name", "nsh")
+
+
+def _initial_class(data: dict):
+    """The ``[initial]`` class of the model named in ``data`` (None for an unknown name)."""
+    try:
+        return initial_config_class(_model_name(data))
+    except ConfigError:
+        return None
+
+
 def _known_key(parts: list[str], data: dict) -> bool:
     fields = RunConfig.model_fields
     if len(parts) != 2 or parts[0] not in fields or parts[0] == "meta":
         return False
     section = parts[0]
     if section == "model":
-        name = (data.get("model") or {}).get("name", "nsh")
         try:
-            cls = model_config_class(name)
+            cls = model_config_class(_model_name(data))
         except ConfigError:
             return False
-        return parts[1] in cls.model_fields
-    return parts[1] in fields[section].annotation.model_fields
+    elif section == "initial":
+        cls = _initial_class(data)
+    else:
+        cls = fields[section].annotation
+    return cls is not None and parts[1] in cls.model_fields

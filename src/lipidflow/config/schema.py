@@ -1,25 +1,21 @@
-"""The config schema: the TOML tables as frozen pydantic models (unknown keys rejected); ``[model]`` is derived
-from the registered model's Params (:func:`model_config_class`)."""
+"""The config schema: the TOML tables as frozen pydantic models (unknown keys rejected) and :class:`RunConfig`,
+the whole file; ``[model]`` and ``[initial]`` are derived from the registered model (:mod:`.model_tables`)."""
 from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, SerializeAsAny, create_model, model_validator
+from pydantic import Field, SerializeAsAny, model_validator
 
 from .._schema import HarmonicTerm, _Strict
-from ..geometry.initial_fields import BetaInitial
 from ..geometry.surfaces import min_radial_extent, spheroid_axes
-from ..models import ParameterError, get_model, param_specs, registry
+from .errors import ConfigError
+from .model_tables import (InitialSection, ModelSection, check_initial_values, initial_config_class,
+                           model_config_class)
 
-__all__ = ["ConfigError", "RunConfig", "ModelSection", "model_config_class", "SurfaceConfig", "InitialConfig",
-           "TimeConfig", "OutputConfig", "SolverConfig", "ConstraintsConfig", "MetaConfig"]
-
-
-class ConfigError(ValueError):
-    """A bad configuration: the message is one line naming the key (or file) and what is allowed."""
+__all__ = ["ConfigError", "RunConfig", "SurfaceConfig", "TimeConfig", "OutputConfig", "SolverConfig",
+           "ConstraintsConfig", "MetaConfig"]
 
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 
@@ -78,62 +74,6 @@ class SurfaceConfig(_Strict):
         if self.axes is not None:
             return tuple(self.axes)
         return spheroid_axes(self.reduced_volume, self.kind, self.radius)
-
-
-class ModelSection(_Strict):
-    """``[model]``: ``name`` picks a registered model; the other keys are that model's Params (declared once, in
-    the model's module: type, bounds, default, doc). Built by :func:`model_config_class`."""
-
-    name: str
-
-    def params(self):
-        """The model's Params dataclass of these values."""
-        return type(self).params_class(**self.model_dump(exclude={"name"}))
-
-
-def _annotation(spec):
-    return Annotated[spec.type, Field(description=f"{spec.symbol}: {spec.doc}", **spec.bounds)]
-
-
-_CONFIG_CLASSES: dict[type, type[ModelSection]] = {}
-
-
-def model_config_class(name: str) -> type[ModelSection]:
-    """The pydantic class of ``[model]`` for the registered model ``name`` (derived from its Params)."""
-    try:
-        cls = get_model(name)
-    except KeyError:
-        raise ConfigError(f"model.name: must be one of {sorted(registry())} (got {name!r})") from None
-    if cls not in _CONFIG_CLASSES:
-        fields = {s.name: (_annotation(s), s.default) for s in param_specs(cls.Params)}
-
-        def _regime(self):
-            try:
-                cls(self.params())   # bounds (again) and the model's cross-parameter checks
-            except ParameterError as exc:
-                raise ValueError(str(exc)) from None
-            return self
-
-        sub = create_model(f"{cls.__name__}Config", __base__=ModelSection,
-                           __validators__={"_regime": model_validator(mode="after")(_regime)},
-                           name=(Literal[name], name), **fields)
-        sub.params_class = cls.Params
-        sub.__doc__ = f"``[model]`` for name = {name!r}: {(cls.__doc__ or '').splitlines()[0]}"
-        _CONFIG_CLASSES[cls] = sub
-    return _CONFIG_CLASSES[cls]
-
-
-class InitialConfig(_Strict):
-    """``[initial]``: V⁰ = velocity + angular_velocity × X; β⁰ = beta (BE, LH): a number (uniform; default 2/3) or
-    a table ``[initial.beta]`` with mean, perturbation (spherical harmonics), patch / patches (caps of a given
-    angular radius and value, smoothed over width_deg) and noise with seed (geometry/initial_fields.py)."""
-
-    velocity: Vec3 = [0.0, 0.0, 0.0]
-    """Uniform initial velocity V⁰ (tangentially projected on Γ_0)."""
-    angular_velocity: Vec3 = [0.0, 0.0, 0.0]
-    """Rigid rotation ω: ω × X is added to V⁰."""
-    beta: BetaInitial = 2.0 / 3.0
-    """Initial order parameter β⁰ (BE, LH): a number (uniform) or an ``[initial.beta]`` table."""
 
 
 class TimeConfig(_Strict):
@@ -276,12 +216,21 @@ class RunConfig(_Strict):
 
     surface: SurfaceConfig = SurfaceConfig()
     model: SerializeAsAny[ModelSection] = Field(default_factory=lambda: model_config_class("nsh")())
-    initial: InitialConfig = InitialConfig()
+    initial: SerializeAsAny[InitialSection] = Field(
+        default_factory=lambda data: initial_config_class(getattr(data.get("model"), "name", "nsh"))())
     time: TimeConfig = TimeConfig()
     output: OutputConfig = OutputConfig()
     solver: SolverConfig = SolverConfig()
     constraints: ConstraintsConfig = ConstraintsConfig()
     meta: MetaConfig = MetaConfig()
+
+    @model_validator(mode="after")
+    def _initial_of_the_model(self):
+        if type(self.initial) is not initial_config_class(self.model.name):
+            raise ValueError(f"initial: must be the [initial] of model '{self.model.name}' "
+                             "(lipidflow.config.initial_config_class)")
+        check_initial_values(self.model, self.initial)
+        return self
 
     @model_validator(mode="after")
     def _deflatable(self):

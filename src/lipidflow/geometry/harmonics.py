@@ -6,7 +6,8 @@ import math
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
-__all__ = ["real_harmonic_norm", "real_harmonic_terms", "real_harmonic_numpy", "real_harmonic_cf"]
+__all__ = ["real_harmonic_norm", "real_harmonic_terms", "real_harmonic_numpy", "real_harmonic_cf",
+           "fibonacci_directions", "harmonic_sum_numpy"]
 
 
 def real_harmonic_norm(l: int, m: int) -> float:
@@ -64,3 +65,22 @@ def real_harmonic_cf(l: int, m: int, xhat):
     for j in reversed(range(len(zc))):  # Horner
         pz = pz * z + float(zc[j])
     return c * pxy * pz
+
+
+def fibonacci_directions(n: int = 20000) -> np.ndarray:
+    """n nearly uniformly spread unit vectors (a Fibonacci lattice on the sphere), shape (n, 3): where the
+    extremes of a harmonic expansion are sampled."""
+    k = np.arange(n) + 0.5
+    z = 1 - 2 * k / n
+    phi = np.pi * (1 + 5**0.5) * k
+    rho = np.sqrt(1 - z * z)
+    return np.stack([rho * np.cos(phi), rho * np.sin(phi), z], axis=1)
+
+
+def harmonic_sum_numpy(terms, xhat: np.ndarray) -> np.ndarray:
+    """Σ A_lm Y_lm(x̂) at the unit vectors ``xhat`` (shape (..., 3)) of terms with ``l``, ``m``, ``amplitude``."""
+    out = np.zeros(xhat.shape[:-1])
+    for t in terms:
+        out = out + t.amplitude * real_harmonic_numpy(t.l, t.m, xhat)
+    return out
+

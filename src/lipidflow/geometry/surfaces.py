@@ -211,17 +211,10 @@ def min_radial_extent(axes: Sequence[float], perturbation: Sequence, n: int = 20
     ``perturbation``: terms with l, m, amplitude."""
     import numpy as np
 
-    from .harmonics import real_harmonic_numpy
+    from .harmonics import fibonacci_directions, harmonic_sum_numpy
 
-    k = np.arange(n) + 0.5
-    z = 1 - 2 * k / n
-    phi = np.pi * (1 + 5**0.5) * k
-    rho = np.sqrt(1 - z * z)
-    xhat = np.stack([rho * np.cos(phi), rho * np.sin(phi), z], axis=1)
-    r = (xhat**2) @ np.asarray(axes, dtype=float)
-    for p in perturbation:
-        r = r + p.amplitude * real_harmonic_numpy(p.l, p.m, xhat)
-    return float(r.min())
+    xhat = fibonacci_directions(n)
+    return float(((xhat**2) @ np.asarray(axes, dtype=float) + harmonic_sum_numpy(perturbation, xhat)).min())
 
 
 def sphere(radius: float = 1.0, maxh: float = 0.15, perturbation: Sequence[Perturbation] = ()) -> Surface:

@@ -15,7 +15,8 @@ class EffectiveWell:
     """f(β) = 3a/2 β² + b/2 β³ + 9c/8 β⁴ with gradient energy 3L/4 ‖∇β‖² (docs/lold.md §1–§3).
 
     (a, b, c) are the thermotropic coefficients shifted by the curvature terms at fixed H, K (BE:
-    :func:`~lipidflow.models.beris_edwards.be_well`, LH: :func:`~lipidflow.models.landau_helfrich.lh_well`). β = 0 (Ld) is always critical; for c > 0, b < 0 and 0 < b² − 24ac the other minimum is
+    :func:`~lipidflow.models.beris_edwards.be_well`, LH: :func:`~lipidflow.models.landau_helfrich.lh_well`).
+    β = 0 (Ld) is always critical; for c > 0, b < 0 and 0 < b² − 24ac the other minimum is
     β_o = (−b + √(b² − 24ac))/(6c) (Lo) and the barrier top β_m = (−b − √(b² − 24ac))/(6c)."""
 
     a: float

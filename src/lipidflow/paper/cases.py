@@ -23,20 +23,23 @@ FLUID = {"immobility": "jaumann", "rho": 1.0, "upsilon": 1.0, "xi": 0.0, "M": 1.
 
 @dataclass(frozen=True)
 class ResultsRun:
-    """One curve of Fig. results: folder name, legend label, colour and the ``[model]`` table."""
+    """One curve of Fig. results: folder name, legend label, colour, the ``[model]`` table and the initial values of
+    the model's fields (``[initial]``, besides V⁰ = 0)."""
 
     name: str
     label: str
     colour: str
     model: dict
+    fields: dict = field(default_factory=dict)
 
 
 RESULTS_RUNS: tuple[ResultsRun, ...] = (
-    ResultsRun("be", "Beris–Edwards", BLUE, {"name": "be", "L": 0.1, "a": 0.0, "b": -27.0, "c": 13.5}),
+    ResultsRun("be", "Beris–Edwards", BLUE, {"name": "be", "L": 0.1, "a": 0.0, "b": -27.0, "c": 13.5},
+               {"beta": TWO_THIRDS}),
     ResultsRun("nsh_sym", r"Navier–Stokes–Helfrich, $H_0=0$", APRICOT, {"name": "nsh", "kappa": 0.2, "H0": 0.0}),
     ResultsRun("lh", "Landau–Helfrich", GREEN,
                {"name": "lh", "L": 0.1, "kappa": 0.2, "kappa_bar": 0.2, "H0": -1.77, "H0_hat": 0.0,
-                "varpi": 1.0, "a_hat": 0.0}),
+                "varpi": 1.0, "a_hat": 0.0}, {"beta": TWO_THIRDS}),
     ResultsRun("nsh_asym", r"Navier–Stokes–Helfrich, $H_0=-1.77$", RED, {"name": "nsh", "kappa": 0.2, "H0": -1.77}),
 )
 
@@ -100,7 +103,7 @@ def results_configs(preset: str = "demo", *, maxh: float | None = None, dt: floa
             "surface": {"shape": "sphere", "radius": 1.0, "maxh": float(p.maxh if maxh is None else maxh),
                         "perturbation": [{"l": 5, "m": 3, "amplitude": 0.5}]},
             "model": {**run.model, **FLUID},
-            "initial": {"velocity": [0.0, 0.0, 0.0], "angular_velocity": [0.0, 0.0, 0.0], "beta": TWO_THIRDS},
+            "initial": {"velocity": [0.0, 0.0, 0.0], "angular_velocity": [0.0, 0.0, 0.0], **run.fields},
             "time": {"dt": float(p.dt if dt is None else dt),
                      "t_end": float(p.t_end[run.name] if t_end is None else t_end), **p.time},
             "output": {"csv_every": 1, "vtk_every": p.vtk_every, "plot": True},

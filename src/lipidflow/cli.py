@@ -97,15 +97,11 @@ INFO_KEYS = ("U_H", "E_total", "area", "area_drift", "volume", "reduced_volume",
              "radius_equivalent", "min_angle_deg", "max_speed", "max_energy_increase", "dt_final")
 
 
-def _field_names(summary: dict) -> list[str]:
-    """The model's fields in a summary: every ``<name>`` with numbers ``<name>_min`` and ``<name>_max``."""
-    return [k[:-4] for k, v in summary.items() if k.endswith("_min") and isinstance(v, (int, float))
-            and isinstance(summary.get(k[:-4] + "_max"), (int, float))]
-
-
 def _info_keys(summary: dict) -> list[str]:
+    from .io.rundir import summary_fields
+
     i = INFO_KEYS.index("radius_equivalent") + 1
-    stats = [f"{n}_{s}" for n in _field_names(summary) for s in ("min", "mean", "max")]
+    stats = [f"{n}_{s}" for n in summary_fields(summary) for s in ("min", "mean", "max")]
     return [*INFO_KEYS[:i], *stats, *INFO_KEYS[i:]]
 
 
@@ -240,6 +236,7 @@ def figure_results_cmd(
     Snapshots at the first steps where U_H falls to 17, 11.5, 10 (to the nearest step), initial and final.
     """
     from .config import ConfigError
+    from .io.rundir import summary_fields
     from .loop import RunFailed
     from .paper import figure_results
 
@@ -255,7 +252,7 @@ def figure_results_cmd(
     except KeyboardInterrupt:
         _fail(f"interrupted; outputs so far kept in '{out}'", EXIT_INTERRUPTED)
     for name, s in res["runs"].items():
-        ranges = "".join(f", {n} in [{s[n + '_min']:.4f}, {s[n + '_max']:.4f}]" for n in _field_names(s))
+        ranges = "".join(f", {n} in [{s[n + '_min']:.4f}, {s[n + '_max']:.4f}]" for n in summary_fields(s))
         typer.echo(f"{name}: {res['plan'][name]}, t={s['t']:.4g}, U_H={s['U_H']:.5g}, "
                    f"R_eq={s['radius_equivalent']:.5f}{ranges}")
     typer.echo(f"figure: {res['figure'][0]} (+ .pdf) in {res['wall_time_s']:.0f} s")

@@ -12,7 +12,14 @@ from pathlib import Path
 from .checkpoint import CHECKPOINT
 from .files import read_json
 
-__all__ = ["RunDir", "RunDirError"]
+__all__ = ["RunDir", "RunDirError", "summary_fields"]
+
+
+def summary_fields(summary: dict) -> list[str]:
+    """The names of the model's extra fields in a summary.json: every ``<name>`` with the numbers
+    ``<name>_min`` and ``<name>_max`` (the writers' statistics of each field; none for a model without)."""
+    return [k[:-4] for k, v in summary.items() if k.endswith("_min") and isinstance(v, (int, float))
+            and isinstance(summary.get(k[:-4] + "_max"), (int, float))]
 
 
 class RunDirError(ValueError):

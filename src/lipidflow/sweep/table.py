@@ -9,14 +9,16 @@ from typing import Any
 
 from ..config import ConfigError
 from ..io.files import atomic_write_text, read_json
+from ..io.rundir import summary_fields
 from .spec import SweepSpec, normalise, toml_value
 from .task import one_line
 
 __all__ = ["SweepTable", "check_output", "previous_rows", "write_manifest", "SUMMARY_KEYS", "CSV_NAME",
            "MANIFEST_NAME"]
 
+#: the summary values of every run in sweep.csv; then the mean of each of the model's fields (``<field>_mean``)
 SUMMARY_KEYS = ("t", "steps", "wall_time_s", "ndofs", "U_H", "E_total", "area", "volume", "reduced_volume",
-                "pressure_jump", "radius_equivalent", "beta_mean")
+                "pressure_jump", "radius_equivalent")
 CSV_NAME, MANIFEST_NAME = "sweep.csv", "sweep.json"
 
 
@@ -77,18 +79,23 @@ class SweepTable:
     def set(self, name: str, status: str, reason: str = "", summary: dict | None = None) -> None:
         row = self.rows[name]
         row["status"], row["reason"] = status, one_line(reason) if reason else ""
-        for k in SUMMARY_KEYS:
-            row[k] = (summary or {}).get(k, "")
+        summary = summary or {}
+        means = [k for k in row if self._field_mean(k)] + [f"{n}_mean" for n in summary_fields(summary)]
+        for k in (*SUMMARY_KEYS, *means):
+            row[k] = summary.get(k, "")
             if row[k] is None:
                 row[k] = ""
+
+    def _field_mean(self, key: str) -> bool:
+        """Whether ``key`` of a row is the mean of one of the model's fields (not a summary key or a swept one)."""
+        return key.endswith("_mean") and key not in SUMMARY_KEYS and key not in self.spec.keys
 
     def count(self, status: str) -> int:
         return sum(r["status"] == status for r in self.rows.values())
 
     def write(self) -> None:
-        keys = [k for k in SUMMARY_KEYS if k != "beta_mean" or any(r.get(k) != "" for r in self.rows.values()
-                                                                   if k in r)]
-        cols = [*self.spec.keys, "run_dir", "status", "reason", *keys]
+        means = {k: None for r in self.rows.values() for k in r if self._field_mean(k)}  # in order, once
+        cols = [*self.spec.keys, "run_dir", "status", "reason", *SUMMARY_KEYS, *means]
         buf = io.StringIO()
         w = csv.DictWriter(buf, cols, extrasaction="ignore", restval="", lineterminator="\n")
         w.writeheader()

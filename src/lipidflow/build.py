@@ -19,7 +19,6 @@ from .io.writers import (CheckpointWriter, EnergyWriter, PlotWriter, Progress, S
 from .loop import AdaptiveDt, HalveDt, IterationInterval, Simulation, TimeInterval
 from .models import get_model
 from .timestepping.ale import ALEStepper
-from .timestepping.bdf2 import BDF2Stepper
 from .timestepping.constraints import VolumeConstraint
 from .timestepping.linsolve import make_linear_solver
 
@@ -126,15 +125,17 @@ def build_stepper(cfg: RunConfig, model, surface) -> ALEStepper:
     -----
     ``solver.inverse = "pardiso"`` falls back to ``"umfpack"`` when PARDISO (MKL) cannot be loaded.
     """
-    sv = cfg.solver
-    cls = BDF2Stepper if cfg.time.scheme == "bdf2" else ALEStepper
+    sv, mc = cfg.solver, cfg.mesh
     inverse = available_inverse(sv.inverse)
     opts = {} if sv.strategy == "fresh" else {
         "krylov_tol": sv.krylov_tol, "max_iterations": sv.max_iterations, "refactor_cost": sv.refactor_cost,
         "reproducible": sv.reproducible}
     solver = make_linear_solver(sv.strategy, inverse, residual_tol=sv.residual_tol, **opts)
-    return cls(model, surface, cfg.time.dt, area_correction=sv.area_correction, inverse=inverse,
-               beta_iterations=sv.beta_iterations, solver=solver, volume=build_volume_constraint(cfg, surface))
+    return ALEStepper(model, surface, cfg.time.dt, area_correction=sv.area_correction, inverse=inverse,
+                      field_iterations=sv.beta_iterations, solver=solver,
+                      volume=build_volume_constraint(cfg, surface), scheme=cfg.time.scheme,
+                      motion=mc.motion, area_relaxation=cfg.constraints.area_relaxation_time,
+                      initial_passes=mc.initial_passes)
 
 
 #: an initial surface closer than this to v = 1 cannot be deflated (no area-preserving volume change of a sphere)
@@ -269,7 +270,8 @@ def build_simulation(cfg: RunConfig, out: Path | str | None = None, *, resume: b
     stepper = build_stepper(cfg, model, surface)
     tc, oc = cfg.time, cfg.output
     policy = HalveDt(tc.max_halvings, log=rundir.log if rundir else None) if tc.on_failure == "halve_dt" else None
-    controller = (AdaptiveDt(tc.tol, tc.dt_min, tc.dt_max, stepper.order, log=rundir.log if rundir else None)
+    controller = (AdaptiveDt(tc.tol, tc.dt_min, tc.dt_max, stepper.order, log=rundir.log if rundir else None,
+                             controller=tc.controller)
                   if tc.adaptive else None)
     sim = Simulation(model, surface, stepper, t_end=tc.t_end, max_steps=tc.max_steps,
                      min_angle_deg=cfg.solver.min_angle_deg, failure_policy=policy, controller=controller)

@@ -9,13 +9,20 @@ import lipidflow
 from lipidflow.models import (BEParams, HydrodynamicSurfaceLandauHelfrich, LHParams, NSHParams,
                               SurfaceBerisEdwards, SurfaceNavierStokesHelfrich)
 from lipidflow.models.maps import be_to_lh
-from lipidflow.timestepping.bdf2 import BDF2Stepper, bdf2_coefficients
+from lipidflow.timestepping.schemes import BDF2
 from lipidflow.timestepping.error import extrapolation_weights, milne_factor
 
+from tests.conftest import STEPPERS
 from tests.physics.identities import beta0, pair
 from tests.physics.test_order_models import _compare_trajectories
 
 T = 0.4
+
+
+def bdf2_coefficients(omega):
+    """(α₀, α₁, α₂) of the registered BDF2 at the step ratio ω (ω = 0: its BDF1 start-up)."""
+    a = BDF2().alphas([1.0, 1.0 / omega] if omega else [1.0])
+    return (*a, 0.0) if len(a) == 2 else a
 
 
 def _l2_mode(scheme, n=None, rho=0.0, adaptive=None):
@@ -108,7 +115,7 @@ def test_adaptive_bdf2_rejects_too_large_a_step_and_meets_the_tolerance():
 def test_be_equals_lh_under_consistency_with_bdf2(immobility, xi):
     be = BEParams(L=0.1, a=0.0, b=-27.0, c=13.5, immobility=immobility, xi=xi)
     a, b = pair(SurfaceBerisEdwards(be), HydrodynamicSurfaceLandauHelfrich(be_to_lh(be)), beta0(),
-                stepper=BDF2Stepper)
+                stepper=STEPPERS["bdf2"])
     _compare_trajectories(a, b, steps=10)
 
 
@@ -116,7 +123,7 @@ def test_lh_with_frozen_beta_equals_nsh_with_bdf2():
     lh = LHParams(L=0.1, kappa=0.2, kappa_bar=0.2, H0=-1.77, H0_hat=0.3, varpi=1.0, immobility="material", xi=0.6)
     nsh = NSHParams(kappa=0.2, H0=-1.77, immobility="material", xi=0.6)
     a, b = pair(HydrodynamicSurfaceLandauHelfrich(lh, freeze_beta=True), SurfaceNavierStokesHelfrich(nsh), 2 / 3,
-                stepper=BDF2Stepper)
+                stepper=STEPPERS["bdf2"])
     _compare_trajectories(a, b, steps=10, keys=("E_kin", "U_H", "area", "volume", "dissipation"))
 
 
@@ -143,7 +150,7 @@ def test_reparametrize_keeps_the_shape_and_carries_the_fields():
     from lipidflow.geometry.surfaces import Perturbation, sphere
 
     s = sphere(1.0, 0.4, [Perturbation(3, 2, 0.3)])
-    st = BDF2Stepper(SurfaceNavierStokesHelfrich(NSHParams()), s, 1e-2)
+    st = STEPPERS["bdf2"](SurfaceNavierStokesHelfrich(NSHParams()), s, 1e-2)
     st.initialize(redistribute=0)           # leave the nodes where the radial map put them
     st.state.V.Set(s.position, definedon=s.mesh.Boundaries(".*"))
     A, vol = s.area(), s.volume()
@@ -154,9 +161,9 @@ def test_reparametrize_keeps_the_shape_and_carries_the_fields():
     assert abs(s.area() / A - 1) < 1e-4 and abs(s.volume() / vol - 1) < 1e-4
     # carried: V(x_new) ≈ x_new; not carried it would be off by the node motion
     assert max_norm(s, st.state.V - s.position) < 0.1 * moved
-    assert st.restart_history
+    assert st.history.filled == 0
     st.step()
-    assert st.coef["omega"].Get() == 0.0 and not st.restart_history
+    assert st.alphas == (1.0, -1.0) and st.history.filled == 1    # BDF1 first
 
 
 def test_adaptive_bdf2_estimates_v_from_the_fifth_step_on():

@@ -12,7 +12,7 @@ from lipidflow.models import (BEParams, HydrodynamicSurfaceLandauHelfrich, LHPar
                               SurfaceBerisEdwards, SurfaceNavierStokesHelfrich)
 from lipidflow.models.maps import be_to_lh
 from lipidflow.timestepping.ale import ALEStepper
-from lipidflow.timestepping.bdf2 import BDF2Stepper
+from tests.conftest import STEPPERS
 
 from tests.physics.identities import assembled as _assembled, beta0 as _beta0, pair as _pair  # noqa: E402
 from tests.physics.identities import positions as _positions, rel as _rel  # noqa: E402
@@ -148,7 +148,7 @@ def test_uniform_beta_relaxes_to_stable_root_on_sphere(name, R, scheme):
         p = LHParams(kappa=0.2, kappa_bar=0.2, H0=-1.77, L=0.1)
         model, g = HydrodynamicSurfaceLandauHelfrich(p), (lambda b: _g_lh(b, R, p))
     beta_eq = _stable_root(g)
-    st = (ALEStepper if scheme == "euler" else BDF2Stepper)(model, sphere(R, 0.25 * R), 0.02)
+    st = STEPPERS[scheme](model, sphere(R, 0.25 * R), 0.02)
     st.initialize(beta=0.55)
     for _ in range(60):
         st.step()

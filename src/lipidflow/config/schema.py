@@ -4,15 +4,18 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, SerializeAsAny, model_validator
+from pydantic import Field, SerializeAsAny, field_validator, model_validator
 
 from .._schema import HarmonicTerm, _Strict
 from ..geometry.surfaces import min_radial_extent, spheroid_axes
+from ..loop.adaptive import CONTROLLERS
+from ..timestepping.motion import motion_names
+from ..timestepping.schemes import scheme_names
 from .errors import ConfigError
 from .model_tables import (InitialSection, ModelSection, check_initial_values, initial_config_class,
                            model_config_class)
 
-__all__ = ["ConfigError", "RunConfig", "SurfaceConfig", "TimeConfig", "OutputConfig", "SolverConfig",
+__all__ = ["ConfigError", "RunConfig", "SurfaceConfig", "TimeConfig", "MeshConfig", "OutputConfig", "SolverConfig",
            "ConstraintsConfig", "MetaConfig"]
 
 
@@ -77,11 +80,12 @@ class SurfaceConfig(_Strict):
 
 
 class TimeConfig(_Strict):
-    """``[time]``: step τ up to t_end (or max_steps); scheme = "euler" (the paper's backward-Euler ALE step with
-    Lie splitting, BGN mesh motion) or "bdf2" (variable-step BDF2, area-preserving mesh motion; docs/numerics.md §15).
-    adaptive = true controls τ by the estimated local error: tol is the relative RMS error allowed per step, dt
-    the first step, dt_min/dt_max the bounds. on_failure = "halve_dt" retries a failed step with τ/2 (at most
-    max_halvings times in a run) and keeps the smaller τ."""
+    """``[time]``: step τ up to t_end (or max_steps) with a registered scheme: "bdf2" (variable-step BDF2, second
+    order; the default) or "euler" (the paper's backward Euler, first order); docs/numerics.md §15.
+    adaptive = true (the default) controls τ by the estimated local error: tol is the relative RMS error allowed
+    per step, dt the first step, dt_min/dt_max the bounds, controller the step-size rule. The paper's scheme is
+    ``scheme = "euler"``, ``adaptive = false`` (with ``[mesh] motion = "bgn"``). on_failure = "halve_dt" retries a
+    failed step with τ/2 (at most max_halvings times in a run) and keeps the smaller τ."""
 
     dt: Annotated[float, Field(gt=0, le=1.0)] = 1e-3
     """The time step τ (adaptive: the first step)."""
@@ -89,9 +93,9 @@ class TimeConfig(_Strict):
     """End time of the run."""
     max_steps: Annotated[int, Field(ge=0)] | None = None
     """Optional cap on the number of accepted steps."""
-    scheme: Literal["euler", "bdf2"] = "euler"
-    """Time scheme: "euler" (the paper's backward-Euler ALE step, first order) or "bdf2" (variable-step BDF2, second order)."""
-    adaptive: bool = False
+    scheme: str = "bdf2"
+    """Time scheme, a registered one: "bdf2" (variable-step BDF2, second order) or "euler" (backward Euler, first order)."""
+    adaptive: bool = True
     """Control τ by the embedded local-error estimate (both schemes)."""
     tol: Annotated[float, Field(gt=0, lt=1)] = 1e-3
     """Adaptive: relative RMS local error allowed per step (in X·ν, V and β)."""
@@ -99,10 +103,19 @@ class TimeConfig(_Strict):
     """Adaptive: the smallest step."""
     dt_max: Annotated[float, Field(gt=0, le=1.0)] = 0.1
     """Adaptive: the largest step."""
+    controller: Literal[tuple(CONTROLLERS)] = "i"
+    """Adaptive: the step-size rule, "i" (elementary) or "pi" (PI controller H211b)."""
     on_failure: Literal["stop", "halve_dt"] = "stop"
     """A failed step stops the run ("stop") or is retried from its start with τ/2 ("halve_dt")."""
     max_halvings: Annotated[int, Field(ge=1, le=20)] = 4
     """``halve_dt``: at most this many halvings in a run."""
+
+    @field_validator("scheme")
+    @classmethod
+    def _registered_scheme(cls, v):
+        if v not in scheme_names():
+            raise ValueError(f"must be one of {scheme_names()}")
+        return v
 
     @model_validator(mode="after")
     def _dt_bounds(self):
@@ -110,6 +123,25 @@ class TimeConfig(_Strict):
             raise ValueError(f"adaptive steps need dt_min <= dt <= dt_max: dt_min = {self.dt_min:g}, "
                              f"dt = {self.dt:g}, dt_max = {self.dt_max:g}")
         return self
+
+
+class MeshConfig(_Strict):
+    """``[mesh]``: how the nodes of Γ_h move, a choice of the space discretisation independent of the scheme
+    (docs/numerics.md §15.1): motion = "area" (normal velocity plus the tangential gradient field that keeps the
+    local area; the default) or "bgn" (Barrett–Garcke–Nürnberg: ΔX^{n+1} normal; the paper's). initial_passes BGN
+    passes with V = 0 redistribute the initial nodes tangentially before t = 0."""
+
+    motion: str = "area"
+    """Mesh motion, a registered one: "area" (local-area-preserving, smooth in time) or "bgn" (the paper's; first order in τ)."""
+    initial_passes: Annotated[int, Field(ge=0, le=200)] = 3
+    """BGN passes with V = 0 on the initial surface before t = 0 (tangential node redistribution)."""
+
+    @field_validator("motion")
+    @classmethod
+    def _registered_motion(cls, v):
+        if v not in motion_names():
+            raise ValueError(f"must be one of {motion_names()}")
+        return v
 
 
 _CADENCES = {"csv": 1, "vtk": 50, "checkpoint": 100}  # default steps between energy.csv rows / frames / checkpoints
@@ -193,6 +225,8 @@ class ConstraintsConfig(_Strict):
     """The time T over which the target moves linearly to ``reduced_volume``; then it is held."""
     volume_compliance: Annotated[float, Field(ge=0, le=1e-2)] = 1e-5
     """c in the regularisation ε = c·A₀R_A²/υ of the constraint (a tiny membrane permeability; needed at v = 1)."""
+    area_relaxation_time: Annotated[float, Field(ge=0, le=10)] = 0.05
+    """T_A of the area feedback: a PI loop that returns the area to A₀ in time max(T_A, 2τ); 0 = restore A₀ in every step (the 1/τ rule of earlier versions)."""
 
     @model_validator(mode="after")
     def _deflation_keys(self):
@@ -219,6 +253,7 @@ class RunConfig(_Strict):
     initial: SerializeAsAny[InitialSection] = Field(
         default_factory=lambda data: initial_config_class(getattr(data.get("model"), "name", "nsh"))())
     time: TimeConfig = TimeConfig()
+    mesh: MeshConfig = MeshConfig()
     output: OutputConfig = OutputConfig()
     solver: SolverConfig = SolverConfig()
     constraints: ConstraintsConfig = ConstraintsConfig()

@@ -17,18 +17,24 @@ class RowMismatch(KeyError):
 
 
 class EnergyLedger:
-    """E^n of the last accepted step and the largest step increase of the total energy (the energy law)."""
+    """E^n of the last accepted step, the older levels E^{n−1}, … the scheme's difference quotient needs, and the
+    largest step increase of the total energy (the energy law)."""
 
-    def __init__(self, E_prev: float = math.nan, max_increase: float = 0.0):
+    def __init__(self, E_prev: float = math.nan, max_increase: float = 0.0, older=()):
         self.E_prev, self.max_increase = E_prev, max_increase
+        self.older = [float(x) for x in older]   # [E^{n−1}, …] of the accepted steps
 
-    def residual(self, E: float, dt: float, dissipation: float, power: float = 0.0) -> float:
-        """r = (E^{n+1} − E^n)/τ + D^{n+1} − P^{n+1} (≤ 0 up to the splitting error; docs/numerics.md §8, §17):
-        P = Δp (V^{n+1} − Vⁿ)/τ is the work rate of the volume constraint (0 when the volume is free)."""
-        return (E - self.E_prev) / dt + dissipation - power
+    def residual(self, E: float, dt: float, dissipation: float, power: float = 0.0, alphas=(1.0, -1.0)) -> float:
+        """r = ∂_τE^{n+1} + D^{n+1} − P^{n+1} (docs/numerics.md §8, §17), ∂_τE = (α₀E^{n+1} + α₁E^n + …)/τ with the
+        step's coefficients ``alphas`` (Euler: (E^{n+1} − E^n)/τ): the residual of the energy law dE/dt = −D + P,
+        O(τ^k) + the space error; P = Δp (V^{n+1} − Vⁿ)/τ is the work rate of the volume constraint."""
+        levels = [self.E_prev, *self.older]
+        dE = alphas[0] * E + sum(a * e for a, e in zip(alphas[1:], levels))
+        return dE / dt + dissipation - power
 
     def accept(self, E: float) -> None:
         self.max_increase = max(self.max_increase, E - self.E_prev)
+        self.older = [self.E_prev, *self.older][:2]
         self.E_prev = E
 
 

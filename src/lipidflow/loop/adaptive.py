@@ -6,7 +6,10 @@ from typing import Callable
 
 from .callbacks import Callback
 
-__all__ = ["AdaptiveDt"]
+__all__ = ["AdaptiveDt", "CONTROLLERS"]
+
+#: ``time.controller``: the elementary (I) controller and the PI controller H211b
+CONTROLLERS = {"i": "elementary", "pi": "H211b"}
 
 
 class AdaptiveDt(Callback):
@@ -65,19 +68,33 @@ class AdaptiveDt(Callback):
     """
 
     def __init__(self, tol: float, dt_min: float, dt_max: float, order: int, *, safety: float = 0.9,
-                 grow: float = 2.0, shrink: float = 0.2, log: Callable[[str], None] | None = None):
+                 grow: float = 2.0, shrink: float = 0.2, log: Callable[[str], None] | None = None,
+                 controller: str = "i"):
+        if controller not in CONTROLLERS:
+            raise ValueError(f"time.controller must be one of {sorted(CONTROLLERS)} (got {controller!r})")
         self.tol, self.dt_min, self.dt_max, self.order = tol, dt_min, dt_max, order
         self.safety, self.grow, self.shrink = safety, grow, shrink
+        self.controller = controller
+        self._accepted: tuple[float, float] | None = None   # (τ, err) of the last accepted step (PI memory)
         self.rejected = 0
         self.dt_min_accepts = 0
         self.stalled_accepts = 0
         self._attempt: tuple[float, float] | None = None    # (τ, err) of the rejected attempt of this step
         self.log = log or (lambda _msg: None)
 
-    def _proposal(self, tau: float, err: float | None) -> float:
+    def _proposal(self, tau: float, err: float | None, accepted: bool = False) -> float:
+        """The next τ: the elementary rule, or after an accepted step with the PI controller H211b (Söderlind 2003,
+        b = 4): τ (tol/err)^{1/(4k')} (tol/err_prev)^{1/(4k')} (τ/τ_prev)^{−1/4}, k' = k + 1."""
         if err is None:
             return tau
-        fac = self.grow if err == 0 else self.safety * (self.tol / err) ** (1.0 / (self.order + 1))
+        kp = self.order + 1
+        if err == 0:
+            fac = self.grow
+        elif self.controller == "pi" and accepted and self._accepted is not None and self._accepted[1] > 0:
+            tau_prev, err_prev = self._accepted
+            fac = self.safety * ((self.tol / err) * (self.tol / err_prev)) ** (1.0 / (4 * kp)) * (tau / tau_prev) ** -0.25
+        else:
+            fac = self.safety * (self.tol / err) ** (1.0 / kp)
         return min(self.dt_max, max(self.dt_min, tau * min(self.grow, max(self.shrink, fac))))
 
     def judge(self, sim, snapshot) -> bool:
@@ -86,8 +103,8 @@ class AdaptiveDt(Callback):
         Parameters
         ----------
         sim : Simulation
-            The simulation, after the attempt (``sim.stepper.local_error`` its estimate; ``sim.clock`` still
-            at its start).
+            The simulation, after the attempt (``sim.stepper.local_error`` its estimate; ``sim.clock`` at its
+            end; restoring ``snapshot`` puts it back).
         snapshot : dict
             The stepper's ``state_arrays()`` from before the attempt.
 
@@ -100,13 +117,13 @@ class AdaptiveDt(Callback):
         st = sim.stepper
         tau = st.dt
         err = st.local_error
-        new = self._proposal(tau, err)
+        new = self._proposal(tau, err, accepted=err is None or err <= self.tol)
         if err is not None and err > self.tol:
             prev = self._attempt
             stalled = prev is not None and err > prev[1] * (tau / prev[0]) ** ((self.order + 1) / 2)
             if stalled:
                 self.stalled_accepts += 1
-                self.log(f"step {sim.clock.step + 1}: local error {err:.3g} > tol {self.tol:g}, but it fell only "
+                self.log(f"step {sim.clock.step}: local error {err:.3g} > tol {self.tol:g}, but it fell only "
                          f"from {prev[1]:.3g} when τ fell from {prev[0]:.3g} to {tau:.3g}; accepted")
             elif tau > self.dt_min * (1 + 1e-12):
                 st.load_state(snapshot)
@@ -116,9 +133,11 @@ class AdaptiveDt(Callback):
                 return False
             else:
                 self.dt_min_accepts += 1
-                self.log(f"step {sim.clock.step + 1}: local error {err:.3g} > tol {self.tol:g} at dt_min; accepted")
+                self.log(f"step {sim.clock.step}: local error {err:.3g} > tol {self.tol:g} at dt_min; accepted")
         self._attempt = None
-        t_new = sim.clock.t + tau
+        if err is not None:
+            self._accepted = (tau, err)
+        t_new = sim.clock.t            # the stepper's clock is at the end of the accepted step
         remaining = sim.t_end - t_new
         if remaining > 0:
             new = remaining / math.ceil(remaining / new - 1e-9)   # equal steps to t_end, no sliver
@@ -133,7 +152,7 @@ class AdaptiveDt(Callback):
         dict
             The same as :meth:`summary_items`.
         """
-        return self.summary_items()
+        return {**self.summary_items(), "controller_last": list(self._accepted) if self._accepted else None}
 
     def restore(self, meta: dict) -> None:
         """Take the counters back from a checkpoint.
@@ -147,6 +166,8 @@ class AdaptiveDt(Callback):
         self.dt_min_accepts = int(meta.get("dt_min_accepts", 0))
         self.stalled_accepts = int(meta.get("stalled_accepts", 0))
         self._attempt = None
+        last = meta.get("controller_last")
+        self._accepted = tuple(last) if last else None
 
     def summary_items(self) -> dict:
         """The counters for summary.json.

@@ -21,20 +21,11 @@ from dataclasses import dataclass
 from typing import Callable
 
 from ..diagnostics.record import EnergyLedger, EnergyRecord
-from ..timestepping.ale import ALEStepper, SolveError
+from ..timestepping.ale import ALEStepper, Clock, SolveError
 from .callbacks import Callback, FunctionCallback, RunFailed, default_checks
 from .schedules import IterationInterval, Schedule
 
 __all__ = ["Simulation", "Clock", "RunFailed"]
-
-
-@dataclass
-class Clock:
-    """Steps taken, simulated time t, and the τ of the next step."""
-
-    step: int = 0
-    t: float = 0.0
-    dt: float = 0.0
 
 
 @dataclass
@@ -124,7 +115,6 @@ class Simulation:
             stepper.enable_error_estimate()
         self.record = EnergyRecord(model, surface, self.state)
         self.ledger = EnergyLedger()
-        self.clock = Clock(dt=stepper.dt)
         self.entries: list[_Entry] = []
         self.diagnostics: dict = {}
         self.row: dict = {}
@@ -134,6 +124,11 @@ class Simulation:
         self.resumed_from: int | None = None
         self._stop: str | None = None
         self._wall_offset, self._t0_wall = 0.0, time.perf_counter()
+
+    @property
+    def clock(self) -> Clock:
+        """The stepper's clock (step, t, dt): one clock, advanced by the stepper and restored with its state."""
+        return self.stepper.clock
 
     # ------------------------------------------------------------------ set-up
     def add_callback(self, callback, schedule: Schedule | None = None, *, final: bool = False) -> Callback:
@@ -179,7 +174,6 @@ class Simulation:
         state.
         """
         self.stepper.initialize(**initial)
-        self.clock = Clock(0, 0.0, self.stepper.dt)
         self._evaluate()
         self.row = self.record.row(0, 0.0, self.stepper.dt, self.diagnostics, 0.0, 0.0)
         self.ledger = EnergyLedger(self.diagnostics["E_total"])
@@ -199,9 +193,8 @@ class Simulation:
         Register the callbacks first: each registered callback, the failure policy and the controller get
         ``restore(meta)``. The diagnostics are re-evaluated on the restored state.
         """
-        self.stepper.load_state(arrays)
-        self.clock = Clock(int(meta["step"]), float(meta["t"]), self.stepper.dt)
-        self.ledger = EnergyLedger(meta["E_prev"], meta["max_increase"])
+        self.stepper.load_state(arrays)   # the clock with it
+        self.ledger = EnergyLedger(meta["E_prev"], meta["max_increase"], meta.get("E_prev_levels", ()))
         self._wall_offset = float(meta.get("wall_time_s", 0.0))
         self.resumed_from = self.clock.step
         for e in self.entries:
@@ -221,7 +214,8 @@ class Simulation:
             callback, of the failure policy and of the controller (one flat dict).
         """
         meta = {"step": self.clock.step, "t": self.clock.t, "E_prev": self.ledger.E_prev,
-                "max_increase": self.ledger.max_increase, "wall_time_s": self.wall_time()}
+                "E_prev_levels": list(self.ledger.older), "max_increase": self.ledger.max_increase,
+                "wall_time_s": self.wall_time()}
         for part in (*(e.callback for e in self.entries), self.failure_policy, self.controller):
             if part is not None:
                 meta.update(part.checkpoint_meta())
@@ -310,12 +304,9 @@ class Simulation:
                 continue
             if ctrl is None or ctrl.judge(self, snapshot):
                 break
-        c, d = self.clock, self.diagnostics
-        c.step += 1
+        c, d = self.clock, self.diagnostics   # the stepper advanced the clock
         dt = self.stepper.dt_previous
-        c.t += dt
-        c.dt = self.stepper.dt
-        resid = self.ledger.residual(d["E_total"], dt, d["dissipation"], d["pressure_power"])
+        resid = self.ledger.residual(d["E_total"], dt, d["dissipation"], d["pressure_power"], self.stepper.alphas)
         self.ledger.accept(d["E_total"])
         self.row = self.record.row(c.step, c.t, dt, d, resid, d["area"] / self.state.A0 - 1.0)
         self.timings = {"step": c.step, "t_assembly": tim.assembly, "t_analysis": tim.analysis,

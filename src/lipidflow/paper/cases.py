@@ -55,12 +55,16 @@ class Preset:
     vtk_every: int = 0
     description: str = ""
     time: dict = field(default_factory=dict)
+    tables: dict = field(default_factory=dict)   # further tables, e.g. {"mesh": {"motion": "bgn"}}
 
 
 #: The time stepping of the presets, chosen from validation/time_accuracy_adaptive.md (maxh 0.2, t ≤ 1): tol 1e-3
 #: puts U_H(0.1 … 1) within 0.35–0.73 % and t(17), t(11.5), t(10) within 0.12–0.29 % of the τ → 0 limit (the four
 #: models); tol 3e-4 all within 0.18 %
 ADAPTIVE_BDF2 = {"scheme": "bdf2", "adaptive": True, "tol": 1e-3, "dt_max": 0.05}
+#: the paper's time stepping: backward Euler at a fixed τ, BGN mesh motion, the area restored in every step
+PAPER_SCHEME = {"time": {"scheme": "euler", "adaptive": False}, "mesh": {"motion": "bgn"},
+                "constraints": {"area_relaxation_time": 0.0}}
 
 
 PRESETS: dict[str, Preset] = {
@@ -77,9 +81,10 @@ PRESETS: dict[str, Preset] = {
     "paper": Preset(0.1, 1e-3, {r.name: 10.0 for r in RESULTS_RUNS}, vtk_every=20,
                     description="maxh 0.1, adaptive BDF2, t_end 10 (about 40k DOFs)",
                     time={**ADAPTIVE_BDF2, "tol": 3e-4}),
-    # the paper's own time stepping (backward Euler, constant τ), at the demo resolution
+    # the paper's own time stepping (backward Euler, constant τ, BGN mesh motion), at the demo resolution
     "demo-euler": Preset(0.3, 1e-2, {r.name: 3.0 for r in RESULTS_RUNS}, vtk_every=50,
-                         description="maxh 0.3, Euler dt 1e-2 (the paper's scheme)"),
+                         description="maxh 0.3, Euler dt 1e-2 (the paper's scheme)", time=PAPER_SCHEME["time"],
+                         tables={k: v for k, v in PAPER_SCHEME.items() if k != "time"}),
     # hidden: the CI check of the command (seconds)
     "tiny": Preset(0.45, 1e-2, {r.name: 0.05 for r in RESULTS_RUNS}, vtk_every=0, description="test only",
                    time={**ADAPTIVE_BDF2, "dt_max": 0.02}),
@@ -107,6 +112,7 @@ def results_configs(preset: str = "demo", *, maxh: float | None = None, dt: floa
             "time": {"dt": float(p.dt if dt is None else dt),
                      "t_end": float(p.t_end[run.name] if t_end is None else t_end), **p.time},
             "output": {"csv_every": 1, "vtk_every": p.vtk_every, "plot": True},
+            **p.tables,
         }
         source = f"figure results ({run.name})"
         out[run.name] = parse_config(apply_overrides(data, list(overrides), source), source)

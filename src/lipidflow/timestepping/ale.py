@@ -1,11 +1,19 @@
-"""One time step n → n+1 (docs/numerics.md §7): the sub-steps of the extra fields (β) on Γ_h^n first (Lie
-splitting), then the monolithic fluid + mesh system (F1)–(F4) with β^{n+1}, then the mesh motion."""
+"""The one stepper (docs/numerics.md §7, §15): a step n → n+1 of any registered scheme with any mesh motion.
+
+1. Γ̃: move the mesh to the extrapolated surface X̃ = Σ e_i X^{n−i} (Euler: Γ̃ = Γ_h^n); N, K_h(Γ̃);
+2. the extra fields' sub-step on Γ̃ (β first: Lie splitting for Euler, (B0) for BDF2);
+3. the fluid + mesh system on Γ̃ with φ^{n+1} (one linear solve), D^{n+1} on Γ̃;
+4. move to X^{n+1} = X̃ + e (volume projection), d^{n+1}, V_o^{n+1} = ∂_τX^{n+1}, w^{n+1} = V^{n+1} − V_o^{n+1}; the
+   histories shift and the clock advances.
+
+The scheme (:mod:`~lipidflow.timestepping.schemes`) gives the coefficients, the mesh motion
+(:mod:`~lipidflow.timestepping.motion`) the mesh rows; nothing here depends on either by name.
+"""
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
 
-import numpy as np
 import ngsolve as ngs
 
 from ..discretization.curvature import DistributionalGaussCurvature
@@ -15,11 +23,14 @@ from ..discretization.state import State
 from ..geometry.surfaces import Surface
 from ..models.base import Model
 from .constraints import VolumeConstraint
+from .fields import ScalarFieldStep
 from .fluid import FluidSystem
+from .history import History
 from .linsolve import SolveError, SolveStats, make_linear_solver
-from .substep import ScalarFieldStep
+from .motion import MeshMotion, get_motion
+from .schemes import Scheme, get_scheme
 
-__all__ = ["ALEStepper", "StepTimings", "SolveError"]
+__all__ = ["ALEStepper", "Clock", "StepTimings", "SolveError"]
 
 
 @dataclass
@@ -38,36 +49,67 @@ class StepTimings:
     @classmethod
     def with_solve(cls, st: SolveStats, **times) -> "StepTimings":
         return cls(analysis=st.analysis, factorization=st.factorization, solve=st.solve,
-                           iterations=st.iterations, factorized=st.factorized, **times)
+                   iterations=st.iterations, factorized=st.factorized, **times)
+
+
+class Clock:
+    """Steps taken, the time t^n of the state and the τ of the next step: owned by the stepper (it advances with
+    each step and is restored with the state), read by the loop."""
+
+    def __init__(self, tau: ngs.Parameter):
+        self.step, self.t, self._tau = 0, 0.0, tau
+
+    @property
+    def dt(self) -> float:
+        return self._tau.Get()
+
+    def __repr__(self) -> str:
+        return f"Clock(step={self.step}, t={self.t!r}, dt={self.dt!r})"
 
 
 class ALEStepper:
-    """Advances a :class:`~lipidflow.discretization.state.State` of ``model`` on ``surface`` by one ALE step.
+    """Advances a :class:`~lipidflow.discretization.state.State` of ``model`` on ``surface`` by one step of
+    ``scheme`` (``"euler"``, ``"bdf2"``, … :func:`~lipidflow.timestepping.schemes.scheme_names`) with the mesh
+    motion ``motion`` (``"bgn"``, ``"area"``).
 
-    Owns the time-step parameters (τ, τ_{n−1}, the area-feedback rate), the sub-steps of the model's extra
-    fields and the fluid system; ``state`` holds the fields at t^n. ``initialize`` sets the initial state
-    (docs/numerics.md §5), ``step`` advances it, ``state_arrays``/``load_state`` are the restart format.
+    Owns the clock (step, t, τ, τ_{n−1}), the histories the scheme needs, the area feedback, the sub-steps of the
+    model's extra fields and the fluid system. ``initialize`` sets the initial state (docs/numerics.md §5),
+    ``step`` advances it, ``state_arrays``/``load_state`` are the restart format (bitwise).
+
+    ``area_relaxation`` T_A: the area feedback drives A toward A₀ with dA/dt = (A₀ − A)/T_A, discretised by the
+    scheme; T_A = 0 restores A₀ in every step (the feedback rate then holds (area drift)/τ, which gives the local
+    error estimate a floor when τ shrinks; docs/numerics.md §13, §15.3). ``initial_passes`` BGN passes with V = 0
+    redistribute the initial nodes tangentially before t = 0.
     """
 
-    scheme = "euler"
-    order = 1   # of the scheme; the local-error estimate uses it
-
     def __init__(self, model: Model, surface: Surface, dt: float, area_correction: bool = True,
-                 inverse: str = "pardiso", beta_iterations: int = 1, solver="reuse",
-                 volume: VolumeConstraint | None = None):
+                 inverse: str = "pardiso", field_iterations: int = 1, solver="reuse",
+                 volume: VolumeConstraint | None = None, *, scheme: str | Scheme = "euler",
+                 motion: str | MeshMotion = "bgn", area_relaxation: float = 0.0, initial_passes: int = 3):
         self.model, self.surface = model, surface
+        self.scheme = get_scheme(scheme) if isinstance(scheme, str) else scheme
+        self.motion = get_motion(motion) if isinstance(motion, str) else motion
+        self.order = self.scheme.order
         self.volume = volume          # None: the enclosed volume is free (the paper's setting)
-        self.t = 0.0                  # t^n (the volume target depends on it)
         mesh = surface.mesh
         self.inverse = inverse
         self.linear_solver = make_linear_solver(solver, inverse) if isinstance(solver, str) else solver
-        self.area_correction = area_correction
+        self.area_correction, self.area_relaxation = area_correction, float(area_relaxation)
+        self.initial_passes = int(initial_passes)
+        self.area_integral = self._area_integral_next = 0.0   # I of the area feedback's PI loop (T_A > 0)
         self.tau = ngs.Parameter(dt)
-        self.tau_prev = ngs.Parameter(dt)  # τ of the previous step: V_o^n = d^n/τ_{n−1} (docs/numerics.md §12)
-        self.area_rate = ngs.Parameter(0.0)  # (A₀ − Aⁿ)/(τ Aⁿ)
-        self.volume_rate = ngs.Parameter(0.0) if volume is not None else None   # Q = (V* − Vⁿ)/τ
+        self.tau_prev = ngs.Parameter(dt)  # τ of the previous step
+        self.clock = Clock(self.tau)
+        self.area_rate = ngs.Parameter(0.0)
+        self.volume_rate = ngs.Parameter(0.0) if volume is not None else None
         self.Xs, self.Qs, self.Ss = vector_p2(mesh), pressure_p1(mesh), scalar_p2(mesh)
-        self._normal_p2 = ngs.GridFunction(self.Xs, "N_volume") if volume is not None else None
+        k = self.scheme.steps
+        self.coef = {f"a{i}": ngs.Parameter(0.0) for i in range(k + 1)}
+        self.coef.update({f"e{i}": ngs.Parameter(0.0) for i in range(k)})
+        self.alphas: tuple[float, ...] = ()      # of the last step (the energy residual uses them)
+        self.N = ngs.GridFunction(self.Xs, "N") if (self.motion.needs_normal_field or volume) else None
+        self.mesh_rhs = ngs.GridFunction(self.Xs, "mesh_rhs")   # c of ∂_τX^{n+1} = (α₀e + c)/τ
+        self._shape_shift = ngs.GridFunction(self.Xs, "shape_shift")
         self.specs = model.fields()
         fields = {}
         for spec in self.specs:
@@ -79,21 +121,53 @@ class ALEStepper:
         self.state = State(surface, V=ngs.GridFunction(self.Xs, "V"), p=ngs.GridFunction(self.Qs, "p"),
                            H=ngs.GridFunction(self.Ss, "H"), d=ngs.GridFunction(self.Xs, "d"), fields=fields,
                            K=self.gauss.K if self.gauss is not None else None, A0=surface.area())
-        self.substeps = [ScalarFieldStep(spec, self.state, self.Ss, self.tau, self.tau_prev, inverse,
-                                         beta_iterations, solver=self.linear_solver.spawn())
-                         for spec in self.specs if not spec.frozen]
-        self.system = FluidSystem(model, self.state, (self.Xs, self.Qs, self.Ss), self.tau, self.tau_prev,
-                                  self.area_rate, self.volume_rate)
+        self.w = ngs.GridFunction(self.Xs, "w")   # w^n = V^n − V_o^n, the mesh-relative velocity
+        st = self.state
+        # u^n during a step: the state's own functions, except the fields (solved in place first): copies
+        self.current = {"V": st.V, "H": st.H, "w": self.w, "d": st.d,
+                        **{name: ngs.GridFunction(self.Ss, f"{name}_n") for name in fields}}
+        self.history = History(self.current, k - 1)
+        self.substeps = [ScalarFieldStep(spec, self, field_iterations) for spec in self.specs if not spec.frozen]
+        self.system = FluidSystem(self)
         self.fes = self.system.fes
-        self.step_count = 0
         self.estimator = None     # LocalErrorEstimator when the step size is error-controlled
         self.local_error: float | None = None
 
+    # ------------------------------------------------------------------ the scheme's expressions
+    def levels(self, name: str) -> list:
+        """[u^n, u^{n−1}, …] (GridFunctions) of a quantity, as many as the scheme has."""
+        return [self.current[name], *self.history.levels[name]]
+
+    def extrapolated(self, name: str):
+        """ũ = Σ e_i u^{n−i} (a CoefficientFunction of the step's coefficients)."""
+        lv = self.levels(name)
+        out = self.coef["e0"] * lv[0]
+        for i in range(1, len(lv)):
+            out = out + self.coef[f"e{i}"] * lv[i]
+        return out
+
+    def known(self, name: str):
+        """Σ_{i≥1} α_i u^{n+1−i}: the known part of τ∂_τu^{n+1}."""
+        lv = self.levels(name)
+        out = self.coef["a1"] * lv[0]
+        for i in range(1, len(lv)):
+            out = out + self.coef[f"a{i + 1}"] * lv[i]
+        return out
+
+    def extrapolation_vector(self, name: str):
+        lv, e = self.levels(name), self._e
+        out = lv[0].vec.CreateVector()
+        out.data = e[0] * lv[0].vec
+        for i in range(1, len(e)):
+            out.data += e[i] * lv[i].vec
+        return out
+
+    # ------------------------------------------------------------------ clock and step size
     def enable_error_estimate(self) -> None:
         """Estimate the local error of every step (``local_error``; docs/numerics.md §15.3)."""
         from .error import LocalErrorEstimator
 
-        self.estimator = LocalErrorEstimator(self, self.order, nodal_fields=self.scheme != "euler")
+        self.estimator = LocalErrorEstimator(self, nodal_fields=self.motion.smooth_nodes)
 
     def set_dt(self, dt: float) -> None:
         self.tau.Set(dt)
@@ -107,46 +181,56 @@ class ALEStepper:
         """τ of the last step taken."""
         return self.tau_prev.Get()
 
-    def initialize(self, velocity=(0.0, 0.0, 0.0), angular_velocity=(0.0, 0.0, 0.0),
-                   redistribute: int = 3, beta=None, **initial_fields) -> None:
-        """V^0 = a + ω × X, d^0 = 0, H^0 = the (F3) curvature of Γ_h^0, extra fields φ⁰ (docs/numerics.md §5).
+    @property
+    def t(self) -> float:
+        return self.clock.t
 
-        ``redistribute`` BGN passes (F3)+(F4) with V = 0 first move the nodes tangentially to the
-        distribution the time steps maintain. H^0 is then the curvature (F3) itself assigns to Γ_h^0
-        (a final pass without moving): the L²-projected weak curvature differs from it by O(h²)
+    @property
+    def step_count(self) -> int:
+        return self.clock.step
+
+    # ------------------------------------------------------------------ initial state
+    def initialize(self, velocity=(0.0, 0.0, 0.0), angular_velocity=(0.0, 0.0, 0.0),
+                   redistribute: int | None = None, **initial_fields) -> None:
+        """V^0 = a + ω × X, d^0 = 0, w^0 = V^0, H^0 = the (F3) curvature of Γ_h^0, extra fields φ⁰ (docs/numerics.md §5).
+
+        ``redistribute`` (default: the stepper's ``initial_passes``) BGN passes (F3)+(F4) with V = 0 first move the
+        nodes tangentially toward the distribution BGN maintains. H^0 is then the curvature (F3) itself assigns
+        to Γ_h^0 (a final pass without moving): the L²-projected weak curvature differs from it by O(h²)
         (U_H 20.49 vs 20.65 at maxh 0.3), which would appear as a spurious energy jump in step 1.
-        ``beta`` / ``initial_fields`` give uniform initial values of extra fields by name (default: the
-        field's declared initial value).
+        ``initial_fields`` give initial values of extra fields by name (a number or a CoefficientFunction;
+        default: the field's declared initial value).
         """
         st, mesh = self.state, self.surface.mesh
-        for _ in range(redistribute):
+        for _ in range(self.initial_passes if redistribute is None else redistribute):
             redistribute_mesh(self.surface, self.Xs, self.Ss, self.inverse)
         H0 = redistribute_mesh(self.surface, self.Xs, self.Ss, self.inverse, move=False)
         X = self.surface.position
         V0 = ngs.CF(tuple(float(v) for v in velocity)) + ngs.Cross(ngs.CF(tuple(map(float, angular_velocity))), X)
         st.V.Set(V0, definedon=mesh.Boundaries(BND))
         st.d.vec[:] = 0.0
+        self.w.vec.data = st.V.vec
         st.H.vec.data = H0.vec
-        values = dict(initial_fields)
-        if beta is not None and "beta" in st.fields:  # [initial].beta exists for every model: ignored without β
-            values["beta"] = beta
-        unknown = set(values) - set(st.fields)
+        unknown = set(initial_fields) - set(st.fields)
         if unknown:
             raise ValueError(f"initial values for unknown field(s) {sorted(unknown)} of model {self.model.name}")
         for spec in self.specs:
-            st.fields[spec.name].Set(values.get(spec.name, spec.initial), definedon=mesh.Boundaries(BND))
+            st.fields[spec.name].Set(initial_fields.get(spec.name, spec.initial), definedon=mesh.Boundaries(BND))
         if self.gauss is not None:
             self.gauss.update()
         st.A0 = self.surface.area()
-        self.t = 0.0
+        self.clock.step, self.clock.t = 0, 0.0
         st.volume_target = self.surface.volume()
         if self.volume is not None:
             self.volume.start(st.volume_target, st.A0)
             st.volume_target = self.volume.target(0.0)
         st.pressure_jump = st.pressure_power = 0.0
+        self.area_integral = self._area_integral_next = 0.0
+        self.history.reset(self.surface)
         if self.estimator is not None:
             self.estimator.reset()
 
+    # ------------------------------------------------------------------ one step
     def step(self) -> StepTimings:
         """Advance one step (``local_error`` is then its estimated local error, or None without an estimator)."""
         if self.estimator is None:
@@ -157,68 +241,140 @@ class ALEStepper:
         self.local_error = self.estimator.finish(tau)
         return tim
 
+    def _set_coefficients(self) -> None:
+        taus = [self.dt, *self.history.taus[: self.history.filled]]   # the start-up uses fewer levels
+        self.alphas = a = self.scheme.alphas(taus)
+        self._e = e = self.scheme.extrapolation(taus)
+        for i in range(self.scheme.steps + 1):
+            self.coef[f"a{i}"].Set(a[i] if i < len(a) else 0.0)
+        for i in range(self.scheme.steps):
+            self.coef[f"e{i}"].Set(e[i] if i < len(e) else 0.0)
+
+    def _mesh_shifts(self):
+        """(s, c): X̃ − X^n = −Σ_{i≥1} e_i (X^n − X^{n−i}) and c = α₀s − Σ_{j≥2} α_j (X^n − X^{n+1−j})."""
+        d_levels = self.levels("d")
+        back = []                         # X^n − X^{n−i}, i = 1, 2, …
+        acc = None
+        for dv in d_levels:
+            acc = dv.vec.CreateVector() if acc is None else acc
+            if not back:
+                acc.data = dv.vec
+            else:
+                acc.data += dv.vec
+            b = acc.CreateVector()
+            b.data = acc
+            back.append(b)
+        s = d_levels[0].vec.CreateVector()
+        s[:] = 0.0
+        for i in range(1, len(self._e)):
+            s.data -= self._e[i] * back[i - 1]
+        if len(self._e) > 1 and not self.motion.smooth_nodes:
+            # extrapolate the shape, not the parametrisation: a motion whose tangential node motion jumps per
+            # step (BGN) would have the jump repeated by the extrapolation and undone by the next solve — an
+            # oscillation that inverted elements within 30 BDF2 steps on the paper experiment (maxh 0.3)
+            tmp = self._shape_shift
+            tmp.vec.data = s
+            tmp.Set(ngs.InnerProduct(tmp, self.surface.normal) * self.surface.normal,
+                    definedon=self.surface.mesh.Boundaries(BND))
+            s.data = tmp.vec
+        c = self.mesh_rhs.vec
+        c.data = self.alphas[0] * s
+        for j in range(2, len(self.alphas)):
+            c.data -= self.alphas[j] * back[j - 2]
+        return s
+
+    def _area_rate(self, An: float, area_tilde: float) -> float:
+        """r_A of (F2), the relative area rate ∫Div_C V/A asked of the step (docs/numerics.md §13).
+
+        T_A = 0: A^{n+1} = A₀ in every step, r_A = (α₀A₀ + α₁A^n + α₂A^{n−1})/(τÃ) — a pre-existing drift δ becomes
+        δ/τ in Div_C V, which grows without bound as τ shrinks. T_A > 0: a PI loop on the relative drift
+        ε = A/A₀ − 1, r_A = −2ε/T − I, İ = ε/T², T = max(T_A, 2τ) (critically damped in time T): I learns the rate
+        σ at which the space discretisation changes the area (∫Div_C V_o ≠ ∫Div_C V where V_o − V is tangential
+        only weakly), so ε → 0 without a 1/τ term and r_A is smooth in time."""
+        st, a, tau = self.state, self.alphas, self.dt
+        if self.area_relaxation <= 0:
+            known = a[1] * An + sum(ai * Ai for ai, Ai in zip(a[2:], self.history.areas))
+            return (a[0] * st.A0 + known) / (tau * area_tilde)
+        T = max(self.area_relaxation, 2 * tau)
+        eps = An / st.A0 - 1.0
+        self._area_integral_next = self.area_integral + tau * eps / T**2
+        return -2 * eps / T - self.area_integral
+
     def _advance(self) -> StepTimings:
-        """Sub-steps and the fluid system on Γ_h^n, then move the mesh X^{n+1} = X^n + d."""
         t_start = time.perf_counter()
-        s, st, sysm = self.surface, self.state, self.system
-        for sub in self.substeps:   # φ^{n+1} on Γ_h^n first (Lie splitting, §7)
-            sub.solve()
-        t0 = time.perf_counter()
+        s, st, sysm, a = self.surface, self.state, self.system, None
+        self._set_coefficients()
+        a, tau = self.alphas, self.dt
+        for name in st.fields:
+            self.current[name].vec.data = st.fields[name].vec
+        An = s.area()
+        vol_n = s.volume() if self.volume is not None else 0.0
+        shift = self._mesh_shifts()
+        moved = len(self._e) > 1
+        if moved:
+            s.move(shift)                                 # Γ̃
+        if self.N is not None:
+            self.N.Set(s.normal, definedon=s.mesh.Boundaries(BND))
         if self.area_correction:
-            An = s.area()
-            self.area_rate.Set((st.A0 - An) / (self.dt * An))
-        if self.volume is not None:    # ∫V·ν = (V*(t^{n+1}) − Vⁿ)/τ
-            vol_n, target = s.volume(), self.volume.target(self.t + self.dt)
-            self._set_volume_rate(target - vol_n, self.dt)
-        t1, stats = self._solve_system()
-        st.dissipation = sysm.dissipation_rate()  # D^{n+1} on Γ_h^n
-        for sub in self.substeps:
-            st.dissipation += sub.rate_dissipation()
-        s.move(sysm.d.vec)
+            self.area_rate.Set(self._area_rate(An, s.area() if moved else An))
         if self.volume is not None:
-            sysm.d.vec.data += self._project_volume(target)
-            self._record_pressure(target - vol_n, self.dt)
+            target = self.volume.target(self.clock.t + tau)
+            known = a[1] * vol_n + sum(ai * Vi for ai, Vi in zip(a[2:], self.history.volumes))
+            self.volume_rate.Set((a[0] * target + known) / tau)
+            self.system.volume_compliance = self.volume.compliance(st.A0, self.model)
+        if self.gauss is not None and moved:
+            self.gauss.update()                           # K_h(Γ̃)
+        t_sub = time.perf_counter()
+        diss = 0.0
+        try:
+            for sub in self.substeps:                     # φ^{n+1} on Γ̃ first
+                sub.solve()
+                diss += sub.rate_dissipation()
+            t_sub = time.perf_counter() - t_sub
+            t1, stats = self._solve_system()
+        except SolveError:
+            if moved:
+                shift.data *= -1.0
+                s.move(shift)                             # back to Γ^n: the state is unchanged up to φ
+            raise
+        st.dissipation = sysm.dissipation_rate() + diss   # D^{n+1} on Γ̃
+        e = sysm.d.vec
+        s.move(e)                                         # X^{n+1} = X̃ + e
+        if self.volume is not None:
+            e.data += self._project_volume(target)
+            st.pressure_jump = sysm.pressure_jump
+            st.pressure_power = st.pressure_jump * (target - vol_n) / tau
         if self.gauss is not None:
-            self.gauss.update()  # K_h^{n+1}: for the diagnostics and the next sub-step
+            self.gauss.update()                           # K_h^{n+1}
+        self.history.push(An, vol_n, tau)                      # u^n → u^{n−1}, …
+        self.area_integral = self._area_integral_next
+        d_new = e.CreateVector()
+        d_new.data = e + shift                            # d^{n+1} = X^{n+1} − X^n
         st.V.vec.data = sysm.V.vec
-        st.d.vec.data = sysm.d.vec
         st.H.vec.data = sysm.H.vec
         st.p.vec.data = sysm.p.vec
-        self._advance_clock()
+        # w^{n+1} = V^{n+1} − V_o^{n+1}, V_o^{n+1} = (α₀e + c)/τ (Euler: d^{n+1}/τ)
+        self.w.vec.data = st.V.vec - (a[0] / tau) * e - (1.0 / tau) * self.mesh_rhs.vec
+        st.d.vec.data = d_new
+        self.tau_prev.Set(tau)
+        self.clock.t += tau
+        self.clock.step += 1
+        if self.volume is not None:
+            st.volume_target = self.volume.target(self.clock.t)
         t4 = time.perf_counter()
-        return StepTimings.with_solve(stats, substeps=t0 - t_start, assembly=t1 - t0, total=t4 - t_start)
-
-    def _set_volume_rate(self, change: float, tau: float) -> None:
-        """Q with τQ = ``change`` (the volume change the scheme's difference quotient needs), and the compliance
-        ε of the constraint row (§17)."""
-        self.volume_rate.Set(change / tau)
-        self.system.volume_compliance = self.volume.compliance(self.state.A0, self.model)
-
-    def _record_pressure(self, change: float, tau: float) -> None:
-        """Δp of the solve and its work rate Δp (V^{n+1} − Vⁿ)/τ, the constraint's share of the energy law: the
-        work on the volume change the step made, projection included (zero at constant volume; §17.1)."""
-        st = self.state
-        st.pressure_jump = self.system.pressure_jump
-        st.pressure_power = st.pressure_jump * change / tau
+        return StepTimings.with_solve(stats, substeps=t_sub, assembly=t1 - t_start - t_sub, total=t4 - t_start)
 
     def _project_volume(self, target: float) -> ngs.BaseVector:
         """Move Γ^{n+1} by δN (N the P2 interpolant of ν, δ = (V* − V)/∫N·ν) so that its volume is V* up to
         O(δ²), and return the shift (added to d^{n+1}). δ is the step's O(τ²) volume defect plus τεΔp (§17.3):
         ~1e-6 of R, far below the discretisation error, while (F4) alone leaves a relative drift ~1e-5."""
-        s, N = self.surface, self._normal_p2
+        s, N = self.surface, self.N
         N.Set(s.normal, definedon=s.mesh.Boundaries(BND))
         delta = (target - s.volume()) / float(s.integrate(ngs.InnerProduct(N, s.normal)))
         shift = N.vec.CreateVector()
         shift.data = delta * N.vec
         s.move(shift)
         return shift
-
-    def _advance_clock(self) -> None:
-        self.tau_prev.Set(self.dt)
-        self.t += self.dt
-        self.step_count += 1
-        if self.volume is not None:
-            self.state.volume_target = self.volume.target(self.t)
 
     def _solve_system(self) -> tuple[float, SolveStats]:
         """Assemble and solve the fluid system on the current mesh; SolveError on failure.
@@ -233,6 +389,22 @@ class ALEStepper:
             stats = self.linear_solver.solve(sysm.a.mat, sysm.f.vec, sysm.solution.vec)
         return t1, stats
 
+    def reparametrize(self, passes: int = 1) -> None:
+        """Move the nodes of Γ^n tangentially by ``passes`` BGN passes with V = 0 (the shape is kept up to the P2
+        interpolation) and carry every field and history to the new nodes, q ← q + ∇q·r (docs/numerics.md
+        §15.1). The nodal time histories no longer belong to the nodes: the next step starts the scheme anew."""
+        from .history import carry_to_new_nodes
+
+        st = self.state
+        carry = {"V": st.V, "H": st.H, "w": self.w, **st.fields}
+        carry_to_new_nodes(self.surface, self.Xs, self.Ss, self.inverse, carry, passes)
+        st.d.vec[:] = 0.0
+        if self.gauss is not None:
+            self.gauss.update()
+        if self.estimator is not None:
+            self.estimator.reset()
+        self.history.filled = 0
+
     def solver_arrays(self) -> dict:
         """The linear solvers' restart state (checkpoints only: a retried step keeps the solvers as they are)."""
         out = self.linear_solver.arrays("linsolve")
@@ -242,12 +414,18 @@ class ALEStepper:
 
     # ------------------------------------------------------------------ restart
     def state_arrays(self) -> dict:
-        """Everything a restart needs, as numpy copies of DOF vectors (lifted fields, geometry) plus scalars."""
-        out = self.state.arrays()
+        """Everything a restart needs, as numpy copies of DOF vectors (lifted fields, geometry, histories) plus
+        scalars (the clock among them)."""
+        import numpy as np
+
         st = self.state
-        out["scalars"] = np.array([st.A0, self.tau.Get(), self.tau_prev.Get(), float(self.step_count),
+        out = st.arrays()
+        out["w"] = np.array(self.w.vec.FV().NumPy())
+        out["scalars"] = np.array([st.A0, self.tau.Get(), self.tau_prev.Get(), float(self.clock.step),
                                    float(st.dissipation)])
-        out["clock"] = np.array([self.t, st.volume_target, st.pressure_jump, st.pressure_power])
+        out["clock"] = np.array([self.clock.t, st.volume_target, st.pressure_jump, st.pressure_power])
+        out.update(self.history.arrays())
+        out["area_feedback"] = np.array([self.area_integral])
         if self.volume is not None:
             out.update(self.volume.arrays())
         if self.estimator is not None:
@@ -255,17 +433,25 @@ class ALEStepper:
         return out
 
     def load_state(self, arrays: dict) -> None:
-        """Inverse of ``state_arrays`` (bitwise): geometry, V^n, d^n, H^n, p̃^n, the extra fields, then K_h."""
-        self.state.load(arrays)
+        """Inverse of ``state_arrays`` (bitwise): geometry, V^n, d^n, H^n, p̃^n, w^n, the extra fields and the
+        histories, the clock, then K_h."""
+        st = self.state
+        st.load(arrays)
         A0, tau, tau_prev, steps, diss = arrays["scalars"]
-        self.state.A0 = float(A0)
+        st.A0 = float(A0)
         self.tau.Set(float(tau))
         self.tau_prev.Set(float(tau_prev))
-        self.step_count = int(steps)
-        self.state.dissipation = float(diss)
+        self.clock.step = int(steps)
+        st.dissipation = float(diss)
+        if "w" in arrays:
+            self.w.vec.FV().NumPy()[:] = arrays["w"]
+        else:   # Euler checkpoints before the one stepper: w^n = V^n − d^n/τ_{n−1}
+            self.w.vec.data = st.V.vec - (1.0 / float(tau_prev)) * st.d.vec
         if "clock" in arrays:   # checkpoints before the volume constraint (issue 12) have no clock
-            self.t, self.state.volume_target, self.state.pressure_jump, self.state.pressure_power = (
-                float(x) for x in arrays["clock"])
+            self.clock.t, st.volume_target, st.pressure_jump, st.pressure_power = (float(x) for x in arrays["clock"])
+        self.history.load(arrays)
+        self.area_integral = self._area_integral_next = (
+            float(arrays["area_feedback"][0]) if "area_feedback" in arrays else 0.0)
         if self.volume is not None:
             self.volume.load(arrays)
         self.linear_solver.load(arrays, "linsolve")

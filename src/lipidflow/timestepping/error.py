@@ -31,6 +31,7 @@ import numpy as np
 import ngsolve as ngs
 
 from ..discretization import quadrature
+from .schemes import BDF1, BDF2
 
 __all__ = ["LocalErrorEstimator", "extrapolation_weights", "milne_factor"]
 
@@ -51,15 +52,11 @@ def extrapolation_weights(taus: list[float]) -> list[float]:
 
 
 def milne_factor(order: int, taus: list[float]) -> float:
-    """C_c/(C_c + C_p) for order 1 (Euler) or 2 (BDF2), ``taus`` = [τ_n, τ_{n−1}(, τ_{n−2})]."""
-    if order == 1:
-        tau, tau1 = taus[:2]
-        return tau / (2 * tau + tau1)
-    tau, tau1, tau2 = taus[:3]
-    omega = tau / tau1
-    a0 = (1 + 2 * omega) / (1 + omega)
-    return tau / (tau + a0 * (tau + tau1 + tau2))
+    """C_c/(C_c + C_p) of the BDF scheme of ``order`` (1 Euler, 2 BDF2), ``taus`` = [τ_n, τ_{n−1}(, τ_{n−2})]."""
+    return _BDF[order].milne_factor(taus)
 
+
+_BDF = {1: BDF1(), 2: BDF2()}   # the lower member estimates a step one level short of the history
 
 V_START = 2    # the oldest level V may be extrapolated from: V¹ is off the constraint of Γ¹ (module docstring)
 
@@ -69,12 +66,13 @@ class LocalErrorEstimator:
     estimates its local error (the module docstring). ``begin()`` before the step, ``finish(τ)`` after it
     returns err: None in the first step (no history); the second BDF2 step uses the order-1 estimate."""
 
-    def __init__(self, stepper, order: int, nodal_fields: bool = True):
-        self.stepper, self.order = stepper, int(order)
+    def __init__(self, stepper, nodal_fields: bool = True):
+        self.stepper, self.scheme = stepper, stepper.scheme
+        self.order = self.scheme.order
         st, s = stepper.state, stepper.surface
         self.surface = s
         self.current = {"X": s.displacement}
-        if nodal_fields:    # False for BGN meshes: their tangential node motion makes nodal histories rough
+        if nodal_fields:    # False for motions whose tangential node motion makes nodal histories rough
             if stepper.model.rho > 0:
                 self.current["V"] = st.V     # counted only from V² on (V_START; module docstring)
             self.current.update(st.fields)
@@ -108,7 +106,7 @@ class LocalErrorEstimator:
             k = min(k, filled - 1) if filled <= k else k
             taus = [tau, *self.taus[:k]]
             wts = extrapolation_weights(taus)
-            fac = milne_factor(k, taus)
+            fac = (self.scheme if k == self.order else _BDF[k]).milne_factor(taus)
             s = self.surface
             area = s.area()
             R0 = math.sqrt(self.stepper.state.A0 / (4 * math.pi))

@@ -1,4 +1,5 @@
-"""The fluid + mesh system of one ALE step (docs/numerics.md §3, (F1)–(F4)), monolithic, on Γ_h^n."""
+"""The fluid + mesh system of one step (docs/numerics.md §3, §15.2), monolithic, on the surface Γ̃ the stepper
+assembles on (Γ_h^n for Euler, the extrapolated surface for BDF2), for every scheme and mesh motion."""
 from __future__ import annotations
 
 import ngsolve as ngs
@@ -20,15 +21,16 @@ def model_fields(model: Model, state: State, V, H, fields: dict | None = None) -
 
 
 class FluidSystem:
-    r"""The linear system of (F1)–(F4) (docs/numerics.md §3) for a model given as (σ, η) pairs.
+    r"""The linear system of a step (docs/numerics.md §3 (F1)–(F2), §15.2 (B1)–(B2)) for a model given as (σ, η)
+    pairs, with the mesh rows of the stepper's :class:`~lipidflow.timestepping.motion.MeshMotion`.
 
-    Unknowns (V, p̃, H, d) ∈ [P2]³ × P1 × P2 × [P2]³ on Γ_h^n, d = X^{n+1} − X^n:
+    Unknowns (V, p̃, H, e, mesh extras, multipliers) ∈ [P2]³ × P1 × P2 × [P2]³ × … on Γ̃, X^{n+1} = X̃ + e, with the
+    scheme's difference quotient ∂_τ (α₀, α₁, … of :mod:`~lipidflow.timestepping.schemes`) and extrapolation w̃:
 
-    * (F1) ρ/τ(V − V^n, W) + ρ(G(V)w^n, W) + (p̃, Div_C W) + Σ_k [(σ_k, G(W)) + (η_k, n(W))] = 0,
-      w^n = V^n − d^n/τ_{n−1} (lagged mesh velocity, §3.2);
-    * (F2) (Div_C V, q) = ((A₀ − Aⁿ)/(τ Aⁿ), q)  (area feedback, §13);
-    * (F3) (H ν, Y) + (G(d), G(Y)) = −(Div_C Y, 1)  (H ν = Δ_C X^{n+1}, BGN);
-    * (F4) (d·ν, ψ)/τ − (V·ν, ψ) = 0  (normal mesh velocity = material normal velocity);
+    * (F1) ρ(∂_τV^{n+1}, W) + ρ(G(V)w̃, W) + (p̃, Div_C W) + Σ_k [(σ_k, G(W)) + (η_k, n(W))] = 0, w = V − V_o the
+      mesh-relative velocity (Euler: w̃ = w^n = V^n − d^n/τ_{n−1}, §3.2);
+    * (F2) (Div_C V, q) = (r_A, q), r_A the area feedback of the stepper (§13);
+    * the mesh rows of the motion (BGN: (F3)–(F4));
     * with ``volume_rate`` (the enclosed-volume constraint, §17): the pressure jump Δp ∈ ℝ adds −Δp(W·ν, 1) to (F1)
       and the row −(V·ν, μ) − εΔp μ = −(Q/Aⁿ, μ), i.e. ∫V·ν = Q − εΔp: Q the feedback rate of the volume target,
       ε a tiny compliance (a membrane permeability) that keeps the system regular at v = 1 (§17.2).
@@ -40,21 +42,21 @@ class FluidSystem:
     #: keyword arguments of every integrand's ``Compile`` (benchmarks/assembly_profile.py measures realcompile)
     compile_flags: dict = {}
 
-    def __init__(self, model: Model, state: State, spaces, tau: ngs.Parameter, tau_prev: ngs.Parameter,
-                 area_rate: ngs.Parameter, volume_rate: ngs.Parameter | None = None):
-        self.model, self.state = model, state
+    def __init__(self, step):
+        self.step = step
+        self.model, self.state = model, state = step.model, step.state
         mesh = state.surface.mesh
-        self.tau, self.tau_prev, self.area_rate, self.volume_rate = tau, tau_prev, area_rate, volume_rate
-        Xs, Qs, Ss = spaces
+        self.tau, self.area_rate, self.volume_rate = step.tau, step.area_rate, step.volume_rate
+        Xs, Qs, Ss = step.Xs, step.Qs, step.Ss
         rho = model.rho
         self.n_trans = 3 if rho == 0 else 0
         self.n_rot = 3 if (rho == 0 and model.rigid_rotations_free()) else 0
         bnd = mesh.Boundaries(BND)
-        self.n_vol = 0 if volume_rate is None else 1
+        self.n_vol = 0 if self.volume_rate is None else 1
         self.volume_compliance = 0.0   # ε of the regularised row (§17.2), set by the stepper
         extra = [ngs.NumberSpace(mesh, definedon=bnd) for _ in range(self.n_trans + self.n_rot + self.n_vol)]
-        self.mesh_extra = self.mesh_extra_spaces(spaces)
-        self.fes = ngs.FESpace([Xs, Qs, Ss, self.mesh_space(spaces), *self.mesh_extra, *extra])
+        self.mesh_extra = step.motion.extra_spaces(mesh, Ss)
+        self.fes = ngs.FESpace([Xs, Qs, Ss, Xs, *self.mesh_extra, *extra])
         self.solution = ngs.GridFunction(self.fes)
         self._build_forms()
 
@@ -72,6 +74,7 @@ class FluidSystem:
 
     @property
     def d(self):
+        """The mesh unknown e (X^{n+1} = X̃ + e; Euler: e = d^{n+1})."""
         return self.solution.components[3]
 
     @property
@@ -79,32 +82,15 @@ class FluidSystem:
         """Δp = p_in − p_out of the last solve (0 without the volume constraint)."""
         return float(self.solution.components[-1].vec[0]) if self.n_vol else 0.0
 
-    # The scheme-specific parts are hooks (the BDF2 system of bdf2.py overrides them); the stress loop and the
-    # rigid-motion multipliers are shared.
-    def mesh_space(self, spaces):
-        """Space of the mesh unknown: the displacement d ∈ [P2]³ (BGN, (F3)–(F4))."""
-        return spaces[0]
-
-    def mesh_extra_spaces(self, spaces) -> list:
-        """Further unknowns of the mesh equations (none for BGN)."""
-        return []
-
     def stress_fields(self, V, H) -> Fields:
         return model_fields(self.model, self.state, V, H)
 
     def inertia_terms(self, V, W):
-        """ρ/τ(V − V^n, W) + ρ(G(V)w^n, W), w^n = V^n − d^n/τ_{n−1}: (lhs, rhs) lists."""
-        rho, st, tau = self.model.rho, self.state, self.tau
-        w = st.V - st.d / self.tau_prev
-        return ([rho / tau * ngs.InnerProduct(V, W), rho * ngs.InnerProduct(G(V) * w, W)],
-                [rho / tau * ngs.InnerProduct(st.V, W)])
-
-    def mesh_terms(self, V, H, d, psi, Y, nu, extra_trials=(), extra_tests=()):
-        """(F3) and (F4): the lhs list and the rhs (one term, summed with the area feedback's)."""
-        tau = self.tau
-        return ([H * ngs.InnerProduct(nu, Y) + ngs.InnerProduct(G(d), G(Y)),
-                 (ngs.InnerProduct(d, nu) / tau - ngs.InnerProduct(V, nu)) * psi],
-                -div_C(Y))
+        """ρ/τ(α₀V + α₁V^n + …, W) + ρ(G(V)w̃, W): (lhs, rhs) lists."""
+        step, rho = self.step, self.model.rho
+        c, tau = step.coef, self.tau
+        return ([rho * c["a0"] / tau * ngs.InnerProduct(V, W), rho * ngs.InnerProduct(G(V) * step.extrapolated("w"), W)],
+                [-rho / tau * ngs.InnerProduct(step.known("V"), W)])
 
     def _build_forms(self):
         m, st = self.model, self.state
@@ -118,7 +104,7 @@ class FluidSystem:
         GW, nW = G(W), n_of(W, nu)
         # one integrator per term: NGSolve assembles small compiled integrands ~3x faster than one big sum
         k = len(self.mesh_extra)
-        lhs_m, rhs_m = self.mesh_terms(V, H, d, psi, Y, nu, trials[4:4 + k], tests[4:4 + k])
+        lhs_m, rhs_m = self.step.motion.terms(self.step, V, H, d, psi, Y, nu, trials[4:4 + k], tests[4:4 + k])
         lhs, names = [p * div_C(W) + div_C(V) * q], ["pressure, inextensibility (F1), (F2)"]
         rhs, rhs_names = [rhs_m + self.area_rate * q], ["mesh, area feedback (F3), (F2)"]
         if m.rho:
@@ -173,13 +159,12 @@ class FluidSystem:
             self.a.mat[i, i] = -self.volume_compliance
             self.f.vec[i] = -self.volume_rate.Get()
 
-    def dissipation_rate(self, V=None, H=None, fields: dict | None = None) -> float:
-        """D = Σ_dissipative (σ(V), G(V)) + (η(V), n(V)) (paper, section energy_rate) on the current surface;
-        V, H default to the solution V^{n+1}, H^{n+1} (Euler: evaluated on Γ_h^n); ``fields`` replaces the fields
-        the system was assembled with."""
-        V = self.V if V is None else V
-        H = self.H if H is None else H
-        f = self.stress_fields(V, H) if fields is None else model_fields(self.model, self.state, V, H, fields)
+    def dissipation_rate(self) -> float:
+        """D^{n+1} = Σ_dissipative (σ(V), G(V)) + (η(V), n(V)) (paper, section energy_rate) of the solution V^{n+1},
+        H^{n+1} on the surface the system was assembled on (Γ̃; Γ_h^n for Euler): the rate that testing (F1) with
+        W = V^{n+1} produces, so that the discrete energy law of docs/numerics.md §8 holds with it."""
+        V = self.V
+        f = self.stress_fields(V, self.H)
         total = ngs.CF(0.0)
         for stress in self.model.stresses():
             if not stress.dissipative:

@@ -1,0 +1,107 @@
+"""Mesh motions as data (``[mesh] motion``; docs/numerics.md §15.1): how the nodes of Γ_h move, a choice of the
+space discretisation independent of the time scheme. Each motion gives the mesh unknowns and their equations in
+the one linear system of a step; every motion is available to every scheme.
+
+The mesh unknown is e ∈ [P2]³ with X^{n+1} = X̃ + e (X̃ the extrapolated surface the step is assembled on) and
+the scheme's mesh velocity ∂_τX^{n+1} = (α₀e + c)/τ, c the known part (``stepper.mesh_rhs``; c = 0 for Euler).
+Both motions move the nodes normally with the material normal velocity, V_o·ν = V·ν; they differ tangentially:
+
+* ``"bgn"`` (Barrett–Garcke–Nürnberg): (Hν, Y) + (∇X^{n+1}, ∇Y) = 0 for all Y ∈ [P2]³ — Δ_C X^{n+1} = Hν is normal,
+  which fixes the tangential node motion (the paper's choice; today's Euler motion);
+* ``"area"``: V_o = Π[(V·ν)ν + ∇φ] with Δ_C φ = −(V·ν) Div_C ν — Div_C V_o = 0, the mesh keeps the local area like
+  the inextensible fluid without following its shear; the curvature equation is tested with normal fields ψN only.
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import ngsolve as ngs
+
+from ..discretization.spaces import BND
+from ..discretization.surface_ops import G, div_C, grad_s
+
+__all__ = ["MeshMotion", "BGNMotion", "AreaMotion", "register_motion", "get_motion", "motion_names"]
+
+
+class MeshMotion(ABC):
+    """The mesh unknowns' spaces and weak equations. ``terms`` returns (lhs list, rhs) of the mesh rows."""
+
+    name: str = ""
+    #: the P2 normal field N of Γ̃ is needed (set by the stepper before each assembly)
+    needs_normal_field: bool = False
+    #: nodal histories of V and the fields are smooth in time (they may enter the local-error estimate)
+    smooth_nodes: bool = True
+
+    def extra_spaces(self, mesh, Ss) -> list:
+        """Unknowns of the mesh equations besides e."""
+        return []
+
+    @abstractmethod
+    def terms(self, step, V, H, e, psi, Y, nu, extra_trials=(), extra_tests=()):
+        """The mesh rows for the trial functions (V, H, e, extra) tested with (ψ, Y, extra tests)."""
+
+
+class BGNMotion(MeshMotion):
+    """(F3) (Hν, Y) + (G(e), G(Y)) = −(Div_C Y, 1), (F4) (∂_τX·ν, ψ) = (V·ν, ψ) (docs/numerics.md §3, §5).
+
+    Its tangential node motion is a fixed fraction of the tangential defect of Δ_C X per *step*, not a function of
+    time: with any scheme the result is first order in τ (docs/numerics.md §15.1)."""
+
+    name = "bgn"
+    smooth_nodes = False   # measured (docs/numerics.md §15.3): nodal V, β histories too rough for the estimate
+
+    def terms(self, step, V, H, e, psi, Y, nu, extra_trials=(), extra_tests=()):
+        a0, tau, c = step.coef["a0"], step.tau, step.mesh_rhs
+        lhs = [H * ngs.InnerProduct(nu, Y) + ngs.InnerProduct(G(e), G(Y)),
+               (a0 * ngs.InnerProduct(e, nu) / tau - ngs.InnerProduct(V, nu)) * psi]
+        rhs = -div_C(Y) - ngs.InnerProduct(c, nu) / tau * psi
+        return lhs, rhs
+
+
+class AreaMotion(MeshMotion):
+    """(B3) (Hν, ψN) + (G(e), G(ψN)) = −(Div_C(ψN), 1); (B4) (∂_τX − (V·ν)ν − ∇φ, Y) = 0;
+    (B6) (∇φ, ∇χ) − ((V·ν) Div_C ν, χ) + λ(1, χ) + μ(φ, 1) = 0 (docs/numerics.md §15.2)."""
+
+    name = "area"
+    needs_normal_field = True
+
+    def extra_spaces(self, mesh, Ss) -> list:
+        return [Ss, ngs.NumberSpace(mesh, definedon=mesh.Boundaries(BND))]
+
+    def terms(self, step, V, H, e, psi, Y, nu, extra_trials=(), extra_tests=()):
+        a0, tau, c, N = step.coef["a0"], step.tau, step.mesh_rhs, step.N
+        phi, lam = extra_trials
+        chi, mu = extra_tests
+        G_psiN = ngs.OuterProduct(N, grad_s(psi)) + psi * G(N)
+        div_psiN = ngs.InnerProduct(grad_s(psi), N) + psi * div_C(N)
+        Vn = ngs.InnerProduct(V, nu)
+        div_nu = -ngs.Trace(step.surface.shape_operator)
+        lhs = [H * ngs.InnerProduct(nu, N) * psi + ngs.InnerProduct(G(e), G_psiN),
+               ngs.InnerProduct(a0 / tau * e - Vn * nu - grad_s(phi), Y),
+               ngs.InnerProduct(grad_s(phi), grad_s(chi)) - Vn * div_nu * chi + lam * chi + mu * phi]
+        rhs = -div_psiN - ngs.InnerProduct(c, Y) / tau
+        return lhs, rhs
+
+
+_REGISTRY: dict[str, type[MeshMotion]] = {}
+
+
+def register_motion(cls: type[MeshMotion]) -> type[MeshMotion]:
+    """Register a :class:`MeshMotion` subclass under its ``name`` (``mesh.motion`` in the config)."""
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def get_motion(name: str) -> MeshMotion:
+    try:
+        return _REGISTRY[name]()
+    except KeyError:
+        raise KeyError(f"mesh.motion must be one of {motion_names()} (got {name!r})") from None
+
+
+def motion_names() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+register_motion(BGNMotion)
+register_motion(AreaMotion)

@@ -1,0 +1,186 @@
+"""Schemes × mesh motions on the paper experiment (issue 21; docs/numerics.md §15): τ → 0 limits, orders, the
+default adaptive run, the energy residual, coarse meshes. Called by ``validation/time_accuracy.py``:
+
+    python validation/time_accuracy.py motions    # fixed-τ runs of every (scheme, motion), maxh 0.3 / 0.2 / 0.15
+    python validation/time_accuracy.py defaults   # the default adaptive runs against those limits; maxh 0.5 … 0.2
+
+Fixed-τ runs are cached in runs/time_accuracy_cache/ (delete it after changing the code). Numbers: the crossing
+times t(17), t(11.5), t(10) of U_H and U_H(t) on [0.05, 0.6], from a cubic spline through every step. The τ → 0
+limit of one (scheme, motion, mesh) is the Richardson extrapolation of its two smallest τ with the order observed
+from the three (clipped to [0.5, 3]); the differences between limits at one mesh are space errors (the motions are
+different space discretisations), the distance of a run from its own limit is its time error.
+"""
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+import lipidflow
+
+HERE = Path(__file__).resolve().parent
+CACHE = HERE.parent / "runs" / "time_accuracy_cache"
+LEVELS = (17.0, 11.5, 10.0)
+T_END = 0.6
+GRID = np.round(np.arange(0.05, 0.6 + 1e-9, 0.01), 10)
+COLUMNS = ("t", "U_H", "E_total", "dissipation", "energy_residual", "area_drift")
+MODELS = {"nsh": {"name": "nsh", "kappa": 0.2, "H0": 0.0},
+          "lh": {"name": "lh", "kappa": 0.2, "kappa_bar": 0.2, "H0": -1.77, "L": 0.1, "varpi": 1.0}}
+#: the paper's time stepping: backward Euler, BGN, A₀ restored every step (docs/numerics.md §7)
+PAPER = {"time": {"scheme": "euler", "adaptive": False}, "mesh": {"motion": "bgn"},
+         "constraints": {"area_relaxation_time": 0.0}}
+
+
+def config(model: str, maxh: float, t_end: float = T_END, **tables) -> dict:
+    cfg = {"surface": {"shape": "sphere", "maxh": maxh, "perturbation": [{"l": 5, "m": 3, "amplitude": 0.5}]},
+           "model": MODELS[model], "time": {"t_end": t_end}}
+    for k, v in tables.items():
+        cfg[k] = {**cfg.get(k, {}), **v}
+    return cfg
+
+
+def run(cfg: dict):
+    """(history array of COLUMNS, wall s, accepted, rejected, summary items) of one run."""
+    sim = lipidflow.build_simulation(lipidflow.parse_config(cfg))
+    rows = [[sim.row.get(c, 0.0) if c != "t" else 0.0 for c in COLUMNS]]
+    sim.add_callback(lambda s: rows.append([s.row[c] for c in COLUMNS]))
+    t0 = time.perf_counter()
+    sim.run()
+    items = sim.summary_items()
+    return np.array(rows), time.perf_counter() - t0, sim.clock.step, items.get("rejected_steps", 0), items
+
+
+def cached(name: str, cfg: dict):
+    f = CACHE / f"{name}.npz"
+    if f.exists():
+        d = np.load(f, allow_pickle=True)
+        return d["h"], float(d["wall"]), int(d["steps"]), int(d["rejected"]), d["items"].item()
+    h, wall, steps, rej, items = run(cfg)
+    CACHE.mkdir(parents=True, exist_ok=True)
+    tmp = f.with_suffix(".tmp.npz")
+    np.savez(tmp, h=h, wall=wall, steps=steps, rejected=rej, items=np.array(items, dtype=object))
+    tmp.replace(f)
+    return h, wall, steps, rej, items
+
+
+def answer(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(crossing times t(17), t(11.5), t(10); U_H on GRID) from a cubic spline through the step history."""
+    from scipy.interpolate import CubicSpline
+    from scipy.optimize import brentq
+
+    t, u = h[:, 0], h[:, 1]
+    keep = np.concatenate([[True], np.diff(t) > 1e-14])
+    t, u = t[keep], u[keep]
+    sp = CubicSpline(t, u)
+    tc = []
+    for lv in LEVELS:
+        below = np.flatnonzero(u <= lv)
+        n = below[0] if len(below) else None
+        tc.append(np.nan if n is None else (t[0] if n == 0 else brentq(lambda x: float(sp(x)) - lv, t[n - 1], t[n])))
+    return np.array(tc), sp(GRID)
+
+
+def fixed(model, maxh, scheme, motion, tau):
+    tables = {"time": {"scheme": scheme, "adaptive": False, "dt": tau}, "mesh": {"motion": motion}}
+    if (scheme, motion) == ("euler", "bgn"):
+        tables["constraints"] = {"area_relaxation_time": 0.0}     # the paper's scheme exactly
+    return cached(f"m_{model}_h{maxh:g}_{scheme}_{motion}_dt{tau:g}", config(model, maxh, **tables))
+
+
+def limit(values: list[np.ndarray]) -> tuple[np.ndarray, float]:
+    """Richardson limit from the last two of three τ-halvings, with the observed order (clipped to [0.5, 3])."""
+    a, b, c = values[-3:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = float(np.nanmedian(np.log2(np.abs(a - b) / np.abs(b - c))))
+    p = min(3.0, max(0.5, p if np.isfinite(p) else 1.0))
+    return c + (c - b) / (2**p - 1), p
+
+
+TAUS = {"bdf2": (1e-2, 5e-3, 2.5e-3), "euler": (5e-3, 2.5e-3, 1.25e-3)}
+COMBOS = (("bdf2", "area"), ("euler", "area"), ("euler", "bgn"), ("bdf2", "bgn"))
+
+
+def part_motions(quick: bool = False) -> str:
+    meshes = {"nsh": (0.3, 0.2, 0.15), "lh": (0.3, 0.2)} if not quick else {"nsh": (0.3,)}
+    out = ["## (e) schemes × mesh motions, paper experiment: τ → 0 limits and orders", "",
+           "Fixed τ, t ≤ 0.6. t(·) = crossing times of U_H; 'limit' = Richardson limit of the (scheme, motion) from "
+           "its three τ with the observed order p; 'EOC max U' = log₂ of the ratio of successive max-norm "
+           "differences of U_H(t) on [0.05, 0.5] (self-convergence). h → 0 limits (time_accuracy_space.md): NSH "
+           "t(17), t(11.5), t(10) = 0.0779, 0.1637, 0.1923; LH 0.1110, 0.2363, 0.2644.", "",
+           "| model | maxh | scheme | motion | τ | steps | wall s | t(17) | t(11.5) | t(10) |", "|---|" * 10]
+    limits = {}
+    for model, hs in meshes.items():
+        for maxh in hs:
+            for scheme, motion in COMBOS:
+                if maxh < 0.3 and (scheme, motion) == ("bdf2", "bgn"):
+                    continue       # first order and no better than Euler + BGN at 0.3 (below); not repeated
+                tcs, us = [], []
+                for tau in TAUS[scheme]:
+                    h, wall, steps, _, _ = fixed(model, maxh, scheme, motion, tau)
+                    tc, u = answer(h)
+                    tcs.append(tc)
+                    us.append(u)
+                    out.append(f"| {model} | {maxh:g} | {scheme} | {motion} | {tau:g} | {steps} | {wall:.0f} | "
+                               + " | ".join(f"{x:.4f}" for x in tc) + " |")
+                    print(out[-1], flush=True)
+                lim, p = limit(tcs)
+                sel = GRID <= 0.5 + 1e-9
+                d1, d2 = (np.abs(us[0] - us[1])[sel].max(), np.abs(us[1] - us[2])[sel].max())
+                limits[(model, maxh, scheme, motion)] = (lim, limit(us)[0])
+                out.append(f"| {model} | {maxh:g} | {scheme} | {motion} | **limit** (p {p:.2f}; EOC max U "
+                           f"{np.log2(d1 / d2):.2f}) | | | " + " | ".join(f"**{x:.4f}**" for x in lim) + " |")
+                print(out[-1], flush=True)
+    out += ["", "Agreement of the τ → 0 limits of the two schemes with the same motion (max relative difference "
+            "over the three crossing times):", "", "| model | maxh | motion | euler vs bdf2 |", "|---|---|---|---|"]
+    for (model, maxh, scheme, motion), (lim, _) in limits.items():
+        if scheme == "bdf2" and (model, maxh, "euler", motion) in limits:
+            other = limits[(model, maxh, "euler", motion)][0]
+            out.append(f"| {model} | {maxh:g} | {motion} | {np.max(np.abs(lim - other) / other):.2%} |")
+    np.save(CACHE / "limits.npy", np.array(list(limits.items()), dtype=object), allow_pickle=True)
+    return "\n".join(out)
+
+
+def part_defaults(quick: bool = False) -> str:
+    """The default adaptive run (and with motion = "bgn") at maxh 0.3 against the limits of part (e); maxh
+    0.5 … 0.2 to t = 1 with the defaults: steps, rejections, stalls, energy residual."""
+    lim_file = CACHE / "limits.npy"
+    limits = dict(np.load(lim_file, allow_pickle=True)) if lim_file.exists() else {}
+    out = ["## (f) the default adaptive run (tol 1e-3) against the τ → 0 limit of its motion, maxh 0.3", "",
+           "Errors relative to the limit of the same (scheme, motion) of part (e): max over U_H(t), t ∈ [0.05, 0.6] "
+           "(relative to U_H there) and over the three crossing times. Steps = accepted + rejected.", "",
+           "| model | motion | controller | steps | wall s | U_H(t) error | crossing-time error | stalled | dt_min |",
+           "|---|" * 9]
+    for model in ("nsh", "lh"):
+        for motion, ctrl in (("area", "i"), ("area", "pi"), ("bgn", "i")):
+            key = (model, 0.3, "bdf2", motion)
+            h, wall, steps, rej, items = cached(f"d_{model}_h0.3_{motion}_{ctrl}",
+                                                config(model, 0.3, mesh={"motion": motion},
+                                                       time={"controller": ctrl}))
+            tc, u = answer(h)
+            if key in limits:
+                lim_tc, lim_u = limits[key]
+                eu, et = np.max(np.abs(u - lim_u) / lim_u), np.max(np.abs(tc - lim_tc) / lim_tc)
+                errs = f"{eu:.2%} | {et:.2%}"
+            else:
+                errs = "— | —"
+            out.append(f"| {model} | {motion} | {ctrl} | {steps} + {rej} | {wall:.0f} | {errs} | "
+                       f"{items.get('stalled_accepts', 0)} | {items.get('dt_min_accepts', 0)} |")
+            print(out[-1], flush=True)
+    out += ["", "## (g) the defaults to t = 1 on coarse to fine meshes (NSH, paper experiment)", "",
+            "| maxh | accepted | rejected | stalled | dt_min | wall s | max |r| / max D | max |area drift| |",
+            "|---|" * 8]
+    for maxh in ((0.5, 0.4, 0.3) if quick else (0.5, 0.4, 0.3, 0.2)):
+        h, wall, steps, rej, items = cached(f"g_nsh_h{maxh:g}", config("nsh", maxh, t_end=1.0))
+        r, D = np.abs(h[1:, 4]), h[1:, 3]
+        out.append(f"| {maxh:g} | {steps} | {rej} | {items.get('stalled_accepts', 0)} | "
+                   f"{items.get('dt_min_accepts', 0)} | {wall:.0f} | {r.max() / D.max():.2%} | "
+                   f"{np.abs(h[:, 5]).max():.1e} |")
+        print(out[-1], flush=True)
+    return "\n".join(out)
+
+
+if __name__ == "__main__":   # pragma: no cover
+    os.environ.setdefault("NGS_NUM_THREADS", "1")
+    print(part_motions())

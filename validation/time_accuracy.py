@@ -4,6 +4,9 @@
     python validation/time_accuracy.py paper     # (b) U_H(t) of the paper experiment, NSH and LH, maxh 0.3
     python validation/time_accuracy.py adaptive  # (c) adaptive BDF2 vs fixed-τ Euler on the paper experiment
     python validation/time_accuracy.py fixed     # only the fixed-τ runs of (c), cached in runs/ (run it beside)
+    python validation/time_accuracy.py motions   # (e) every scheme × mesh motion: τ → 0 limits, orders (issue 21)
+    python validation/time_accuracy.py defaults  # (f), (g) the default adaptive runs against (e); maxh 0.5 … 0.2
+    python validation/time_accuracy.py residual  # (h) the energy residual of the runs of (e) (no new runs)
     python validation/time_accuracy.py all
 
 Each part prints a Markdown table and writes it (atomically) to ``validation/time_accuracy_<part>.md``. Fixed-τ
@@ -376,8 +379,11 @@ def part_space(quick: bool, models=None, T: float = 0.4) -> str:
     return "\n".join(lines)
 
 
+from time_accuracy_motions import part_defaults, part_motions, part_residual   # noqa: E402 (issue 21)
+
 PARTS = {"mode": part_mode, "paper": part_paper, "adaptive": part_adaptive, "fixed": part_fixed,
-         "adaptive_runs": part_adaptive_runs, "space": part_space}
+         "adaptive_runs": part_adaptive_runs, "space": part_space, "motions": part_motions,
+         "defaults": part_defaults, "residual": part_residual}
 
 
 def main(argv=None) -> int:
@@ -396,7 +402,7 @@ def main(argv=None) -> int:
         suffix = f"_{'_'.join(models)}" if models else ""
         if name == "adaptive" and args.maxh != 0.2:
             suffix += f"_h{args.maxh:g}"
-        if not args.quick and name in ("mode", "paper", "adaptive", "space"):
+        if not args.quick and name in ("mode", "paper", "adaptive", "space", "motions", "defaults", "residual"):
             atomic_write_text(HERE / f"time_accuracy_{name}{suffix}.md", text)
         print(text, flush=True)
     return 0

@@ -103,19 +103,21 @@ COMBOS = (("bdf2", "area"), ("euler", "area"), ("euler", "bgn"), ("bdf2", "bgn")
 
 
 def part_motions(quick: bool = False) -> str:
-    meshes = {"nsh": (0.3, 0.2, 0.15), "lh": (0.3, 0.2)} if not quick else {"nsh": (0.3,)}
+    plan = [(0.3, "nsh"), (0.3, "lh"), (0.2, "nsh")] if not quick else [(0.3, "nsh")]
     out = ["## (e) schemes × mesh motions, paper experiment: τ → 0 limits and orders", "",
            "Fixed τ, t ≤ 0.6. t(·) = crossing times of U_H; 'limit' = Richardson limit of the (scheme, motion) from "
            "its three τ with the observed order p; 'EOC max U' = log₂ of the ratio of successive max-norm "
            "differences of U_H(t) on [0.05, 0.5] (self-convergence). h → 0 limits (time_accuracy_space.md): NSH "
            "t(17), t(11.5), t(10) = 0.0779, 0.1637, 0.1923; LH 0.1110, 0.2363, 0.2644.", "",
-           "| model | maxh | scheme | motion | τ | steps | wall s | t(17) | t(11.5) | t(10) |", "|---|" * 10]
+           "| model | maxh | scheme | motion | τ | steps | wall s | t(17) | t(11.5) | t(10) |", "|" + "---|" * 10]
     limits = {}
-    for model, hs in meshes.items():
-        for maxh in hs:
+    for maxh, model in plan:
+        if True:
             for scheme, motion in COMBOS:
                 if maxh < 0.3 and (scheme, motion) == ("bdf2", "bgn"):
                     continue       # first order and no better than Euler + BGN at 0.3 (below); not repeated
+                if maxh < 0.2 and motion == "bgn":
+                    continue
                 tcs, us = [], []
                 for tau in TAUS[scheme]:
                     h, wall, steps, _, _ = fixed(model, maxh, scheme, motion, tau)
@@ -151,7 +153,7 @@ def part_defaults(quick: bool = False) -> str:
            "Errors relative to the limit of the same (scheme, motion) of part (e): max over U_H(t), t ∈ [0.05, 0.6] "
            "(relative to U_H there) and over the three crossing times. Steps = accepted + rejected.", "",
            "| model | motion | controller | steps | wall s | U_H(t) error | crossing-time error | stalled | dt_min |",
-           "|---|" * 9]
+           "|" + "---|" * 9]
     for model in ("nsh", "lh"):
         for motion, ctrl in (("area", "i"), ("area", "pi"), ("bgn", "i")):
             key = (model, 0.3, "bdf2", motion)
@@ -170,7 +172,7 @@ def part_defaults(quick: bool = False) -> str:
             print(out[-1], flush=True)
     out += ["", "## (g) the defaults to t = 1 on coarse to fine meshes (NSH, paper experiment)", "",
             "| maxh | accepted | rejected | stalled | dt_min | wall s | max |r| / max D | max |area drift| |",
-            "|---|" * 8]
+            "|" + "---|" * 8]
     for maxh in ((0.5, 0.4, 0.3) if quick else (0.5, 0.4, 0.3, 0.2)):
         h, wall, steps, rej, items = cached(f"g_nsh_h{maxh:g}", config("nsh", maxh, t_end=1.0))
         r, D = np.abs(h[1:, 4]), h[1:, 3]
@@ -178,6 +180,25 @@ def part_defaults(quick: bool = False) -> str:
                    f"{items.get('dt_min_accepts', 0)} | {wall:.0f} | {r.max() / D.max():.2%} | "
                    f"{np.abs(h[:, 5]).max():.1e} |")
         print(out[-1], flush=True)
+    return "\n".join(out)
+
+
+def part_residual(quick: bool = False) -> str:
+    """Table (h) from the cached runs of (e) and (g): the energy residual against the dissipation."""
+    out = ["## (h) energy_residual r = ∂_τE + D (the scheme's difference quotient) against the dissipation D", "",
+           "Fixed-τ runs of (e), t ≤ 0.6, NSH. Columns: the largest |r| after the first step and its value at the "
+           "first step, both relative to max D; the mean of r over t ∈ [0.05, 0.6] (a signed number: < 0 is numerical "
+           "dissipation, > 0 a space error, docs/numerics.md §8).", "",
+           "| maxh | scheme | motion | τ | max |r|/max D (n ≥ 2) | r at step 1 / max D | mean r, t ≥ 0.05 | max D |",
+           "|" + "---|" * 8]
+    for f in sorted(CACHE.glob("m_nsh_*.npz")):
+        parts = f.stem.split("_")          # m, nsh, h0.3, scheme, motion, dt...
+        maxh, scheme, motion, tau = float(parts[2][1:]), parts[3], parts[4], float(parts[5][2:])
+        h = np.load(f, allow_pickle=True)["h"]
+        r, D, t = h[1:, 4], h[1:, 3], h[1:, 0]
+        sel = t >= 0.05
+        out.append(f"| {maxh:g} | {scheme} | {motion} | {tau:g} | {np.abs(r[1:]).max() / D.max():.2%} | "
+                   f"{r[0] / D.max():.2%} | {r[sel].mean():.3g} | {D.max():.3g} |")
     return "\n".join(out)
 
 

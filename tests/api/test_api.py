@@ -17,8 +17,14 @@ perturbation = [ { l = 3, m = 2, amplitude = 0.2 } ]
 [model]
 name = "nsh"
 [time]
+scheme = "euler"
+adaptive = false
 dt = 1e-2
 t_end = 0.05
+[mesh]
+motion = "bgn"
+[constraints]
+area_relaxation_time = 0.0
 [output]
 vtk_every = 0
 plot = false

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from lipidflow.timestepping.schemes import scheme_names
 from typer.testing import CliRunner
 
 from lipidflow.cli import app
@@ -45,10 +47,12 @@ def _run(*args):
 
 
 ADAPTIVE_BDF2 = 'scheme = "bdf2"\nadaptive = true\ntol = 1e-5'
+FIXED = {name: f'scheme = "{name}"\nadaptive = false' for name in scheme_names()}   # every registered scheme
 
 
-@pytest.mark.parametrize("model,time_extra", [("nsh", ""), ("lh", ""), ("lh", ADAPTIVE_BDF2)],
-                         ids=["nsh", "lh", "lh-bdf2-adaptive"])
+@pytest.mark.parametrize("model,time_extra", [("nsh", FIXED["euler"]), ("lh", FIXED["euler"]), ("lh", FIXED["bdf2"]),
+                                              ("lh", ADAPTIVE_BDF2), ("nsh", "")],
+                         ids=["nsh-euler", "lh-euler", "lh-bdf2", "lh-bdf2-adaptive", "nsh-defaults"])
 def test_interrupted_and_resumed_run_is_bitwise_identical(tmp_path, model, time_extra):
     """Also for the multistep scheme with step-size control: its history (V^{n−1}, w, β^{n−1}, the estimator's
     levels and step sizes) and the controller's state are in the checkpoint."""
@@ -57,7 +61,8 @@ def test_interrupted_and_resumed_run_is_bitwise_identical(tmp_path, model, time_
     assert _run(case, "--out", ref).returncode == 0
     # stop after 5 steps (a checkpoint is written on exit), then resume to t_end
     assert _run(case, "--out", part, "--set", "time.max_steps=5").returncode == 0
-    assert json.loads((part / "summary.json").read_text())["steps"] == 5
+    assert json.loads((part / "summary.json").read_text())["steps"] == min(5, json.loads(
+        (ref / "summary.json").read_text())["steps"] - 1)
     res = _run(case, "--out", part, "--resume")
     assert res.returncode == 0, res.stderr
     assert (part / "energy.csv").read_text() == (ref / "energy.csv").read_text()
@@ -129,7 +134,7 @@ def test_failure_keeps_last_checkpoint_and_halve_dt_recovers(tmp_path, monkeypat
         return real_step(self)
 
     monkeypatch.setattr(ale.ALEStepper, "step", flaky)
-    case = _case(tmp_path, "nsh", t_end=0.08)
+    case = _case(tmp_path, "nsh", t_end=0.08, time_extra=FIXED["euler"])
     out = tmp_path / "stop"
     res = runner.invoke(app, ["run", str(case), "--out", str(out)])
     assert res.exit_code == 3 and "step 5" in res.stderr

@@ -5,11 +5,13 @@ import numpy as np
 import ngsolve as ngs
 import pytest
 
+from lipidflow.timestepping.schemes import scheme_names
+
 from lipidflow.diagnostics.energies import evaluate, max_norm
 from lipidflow.geometry.surfaces import sphere
 
 
-@pytest.mark.parametrize("scheme", ["euler", "bdf2"])
+@pytest.mark.parametrize("scheme", scheme_names())
 @pytest.mark.parametrize("R,H0,rho", [(1.0, 0.0, 1.0), (1.5, 0.0, 1.0), (1.128, -1.77, 1.0), (1.0, 0.7, 0.0)])
 def test_static_sphere_stays_at_rest_with_predicted_pressure(make_stepper, R, H0, rho, scheme):
     """T2: a sphere is an equilibrium for any H0; the modulo-P pressure balances the bending stress:
@@ -39,7 +41,7 @@ def test_pressure_prediction_is_not_trivially_satisfied(make_stepper):
     assert pb / pa == pytest.approx(2.0, rel=1e-2)
 
 
-@pytest.mark.parametrize("scheme", ["euler", "bdf2"])
+@pytest.mark.parametrize("scheme", scheme_names())
 def test_uniform_velocity_translates_without_dissipation(make_stepper, scheme):
     """T5: V⁰ = a on a sphere ⇒ V^n = a, X moves by a t, D = 0, E_kin constant."""
     a = np.array([0.1, -0.05, 0.02])
@@ -59,7 +61,7 @@ def test_uniform_velocity_translates_without_dissipation(make_stepper, scheme):
     assert evaluate(st.model, st.surface, st.state)["E_kin"] == pytest.approx(E0, rel=1e-5)
 
 
-@pytest.mark.parametrize("scheme", ["euler", "bdf2"])
+@pytest.mark.parametrize("scheme", scheme_names())
 @pytest.mark.parametrize("immobility", ["jaumann", "material"])
 def test_rigid_rotation_conserved_by_jaumann_damped_by_material(make_stepper, immobility, scheme):
     """V⁰ = ω × X on the unit sphere. Jaumann (δ=0): a rigid rotation costs nothing, E_kin stays.

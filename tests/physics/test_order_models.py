@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+
+from lipidflow.timestepping.schemes import scheme_names
 from scipy.optimize import brentq
 
 from lipidflow.diagnostics.energies import evaluate
@@ -136,7 +138,7 @@ def _stable_root(g, lo=0.3, hi=1.2):
     raise AssertionError("no stable root")
 
 
-@pytest.mark.parametrize("scheme", ["euler", "bdf2"])
+@pytest.mark.parametrize("scheme", scheme_names())
 @pytest.mark.parametrize("name,R", [("be", 1.0), ("lh", 1.128)])
 def test_uniform_beta_relaxes_to_stable_root_on_sphere(name, R, scheme):
     """On a sphere of radius R a uniform β obeys m β̇ = β g(β; −2/R, 1/R²) and relaxes to the stable root

@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from lipidflow.timestepping.schemes import scheme_names
+
 from lipidflow.diagnostics.energies import evaluate, max_norm
 from lipidflow.geometry.surfaces import Perturbation, ellipsoid, reduced_volume, sphere, spheroid_axes
 from lipidflow.models.nsh import NSHParams, SurfaceNavierStokesHelfrich
@@ -25,7 +27,7 @@ def _energy(st):
     return evaluate(st.model, st.surface, st.state)["E_total"]
 
 
-@pytest.mark.parametrize("scheme", ["euler", "bdf2"])
+@pytest.mark.parametrize("scheme", scheme_names())
 def test_volume_conserved_energy_decreases_area_kept(scheme):
     """A prolate spheroid (v = 0.8) relaxing at constant volume: V to 1e-9 relative every step (the free run drifts
     by > 1e-4 in the same steps, so the assertion has teeth), the energy never increases (Stokes: E = U_H),
@@ -81,7 +83,7 @@ def test_energy_law_includes_the_pressure_work_during_deflation():
     assert max(abs(r) for r in resid_with) < 0.2 * max(abs(r) for r in resid_without)
 
 
-@pytest.mark.parametrize("scheme", ["euler", "bdf2"])
+@pytest.mark.parametrize("scheme", scheme_names())
 def test_sphere_at_v1_stays_a_sphere_at_rest(scheme):
     """v = 1 is degenerate (a constant surface pressure and Δp exert the same normal force): the regularised
     constraint (§17.2) must keep the sphere at rest like the free model, with the same volume and shape."""

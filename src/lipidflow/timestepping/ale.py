@@ -288,7 +288,7 @@ class ALEStepper:
 
         T_A = 0: A^{n+1} = A₀ in every step, r_A = (α₀A₀ + α₁A^n + α₂A^{n−1})/(τÃ) — a pre-existing drift δ becomes
         δ/τ in Div_C V, which grows without bound as τ shrinks. T_A > 0: a PI loop on the relative drift
-        ε = A/A₀ − 1, r_A = −2ε/T − I, İ = ε/T², T = max(T_A, 2τ) (critically damped in time T): I learns the rate
+        ε = A/A₀ − 1, r_A = −2ε/T − I at t^{n+1}, İ = ε/T², T = max(T_A, 2τ) (critically damped in time T): I learns the rate
         σ at which the space discretisation changes the area (∫Div_C V_o ≠ ∫Div_C V where V_o − V is tangential
         only weakly), so ε → 0 without a 1/τ term and r_A is smooth in time."""
         st, a, tau = self.state, self.alphas, self.dt
@@ -296,9 +296,12 @@ class ALEStepper:
             known = a[1] * An + sum(ai * Ai for ai, Ai in zip(a[2:], self.history.areas))
             return (a[0] * st.A0 + known) / (tau * area_tilde)
         T = max(self.area_relaxation, 2 * tau)
-        eps = An / st.A0 - 1.0
-        self._area_integral_next = self.area_integral + tau * eps / T**2
-        return -2 * eps / T - self.area_integral
+        # ε at t^{n+1} by the scheme's extrapolation, I by the trapezoidal rule: the loop is as accurate in time as
+        # the scheme (ε^n and a rectangle rule lagged r_A by a step: EOC 1.61 instead of 1.84 without the feedback)
+        eps = [A / st.A0 - 1.0 for A in (An, *self.history.areas)]
+        eps_next = sum(e * x for e, x in zip(self._e, eps))
+        self._area_integral_next = self.area_integral + 0.5 * tau * (eps[0] + eps_next) / T**2
+        return -2 * eps_next / T - self._area_integral_next
 
     def _advance(self) -> StepTimings:
         t_start = time.perf_counter()

@@ -1,0 +1,78 @@
+"""The scheme contract (issue 21; docs/numerics.md §15): every registered scheme has its order on the l = 2 mode
+with every smooth-in-time mesh motion, keeps the energy law with a residual that shrinks with τ, starts at the
+lower order and is registered for the config. Restart bit-identity runs for every scheme in
+tests/cli/test_restart.py, translation and rotation in tests/physics/test_nsh_equilibria.py."""
+import numpy as np
+import pytest
+
+import lipidflow
+from lipidflow.timestepping.schemes import BDF1, BDF2, Scheme, get_scheme, register_scheme, scheme_names
+
+T = 0.4
+
+
+def _mode(scheme, n, motion="area", rho=0.0):
+    """U_H and the volume at t = T/4, …, T, and the energy rows, of the l = 2 mode (amplitude 0.3), fixed τ = T/n."""
+    cfg = lipidflow.parse_config({"surface": {"shape": "sphere", "maxh": 0.45,
+                                              "perturbation": [{"l": 2, "m": 0, "amplitude": 0.3}]},
+                                  "model": {"name": "nsh", "rho": rho},
+                                  "time": {"dt": T / n, "t_end": T, "scheme": scheme, "adaptive": False},
+                                  "mesh": {"motion": motion}})
+    sim = lipidflow.build_simulation(cfg)
+    rec, rows = [], []
+    sim.add_callback(lambda s: rec.append([s.diagnostics["U_H"], s.diagnostics["volume"]]),
+                     lipidflow.TimeInterval(T / 4))
+    sim.add_callback(lambda s: rows.append((s.row["energy_residual"], s.row["dissipation"])))
+    sim.run()
+    return np.array(rec), np.array(rows)
+
+
+def _rate(errors):
+    return -np.polyfit(np.arange(len(errors)), np.log2(errors), 1)[0]
+
+
+@pytest.mark.parametrize("scheme", scheme_names())
+def test_every_scheme_has_its_order_with_the_area_motion(scheme):
+    """Stokes l = 2 mode, τ = T/16, T/32, T/64 against T/256: the volume (a function of the shape only, not of the
+    parametrisation) converges at the scheme's order (fitted rate ≥ order − 0.25; measured: euler 1.0, bdf2 1.9)."""
+    order = get_scheme(scheme).order
+    ref, _ = _mode(scheme, 256)
+    err = np.array([np.abs(_mode(scheme, n)[0] - ref).max(axis=0) for n in (16, 32, 64)])
+    assert _rate(err[:, 1]) >= order - 0.25, (scheme, err)
+
+
+@pytest.mark.parametrize("scheme", scheme_names())
+def test_every_scheme_keeps_the_energy_law(scheme):
+    """Inertial l = 2 mode: energy_residual = ∂_τE + D (the scheme's own difference quotient of E) is a small
+    fraction of the dissipation after the first step and shrinks when τ is halved, or is already below 1 % of
+    max D (then a space error; docs/numerics.md §8)."""
+    res = {}
+    for n in (20, 40):
+        _, rows = _mode(scheme, n, rho=1.0)
+        r, D = np.abs(rows[1:, 0]), rows[:, 1]
+        res[n] = r.max() / D.max()
+    assert res[20] < 0.2, res
+    assert res[40] < 0.7 * res[20] or res[40] < 0.01, res
+
+
+def test_bdf2_starts_with_bdf1_and_registered_schemes_reach_the_config():
+    """With one level of history BDF2 is BDF1 (coefficients and extrapolation); a registered scheme is accepted
+    by the config and an unregistered name is refused naming the registered ones."""
+    assert BDF2().alphas([0.1]) == BDF1().alphas([0.1]) and BDF2().extrapolation([0.1]) == (1.0,)
+    for omega in (0.5, 1.0, 2.0):
+        a = BDF2().alphas([1.0, 1.0 / omega])
+        assert sum(a) == pytest.approx(0.0, abs=1e-14)
+        assert a[1] * -1.0 + a[2] * -(1.0 + 1.0 / omega) == pytest.approx(-1.0)   # Σα_i(t_i − t^{n+1}) = −τ
+
+    class Leapfrog(BDF1):      # a stand-in: only the registry is under test
+        name = "test_scheme"
+
+    register_scheme(Leapfrog)
+    try:
+        assert lipidflow.parse_config({"time": {"scheme": "test_scheme"}}).time.scheme == "test_scheme"
+    finally:
+        from lipidflow.timestepping import schemes
+        schemes._REGISTRY.pop("test_scheme")
+    with pytest.raises(lipidflow.ConfigError, match="time.scheme"):
+        lipidflow.parse_config({"time": {"scheme": "test_scheme"}})
+    assert issubclass(BDF2, Scheme)

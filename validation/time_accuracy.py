@@ -7,6 +7,7 @@
     python validation/time_accuracy.py motions   # (e) every scheme × mesh motion: τ → 0 limits, orders (issue 21)
     python validation/time_accuracy.py defaults  # (f), (g) the default adaptive runs against (e); maxh 0.5 … 0.2
     python validation/time_accuracy.py residual  # (h) the energy residual of the runs of (e) (no new runs)
+    python validation/time_accuracy.py l2        # (i) l = 2 relaxation with the defaults against theory
     python validation/time_accuracy.py all
 
 Each part prints a Markdown table and writes it (atomically) to ``validation/time_accuracy_<part>.md``. Fixed-τ
@@ -61,11 +62,14 @@ def analytic_mode(l: int, R: float, rho: float) -> tuple[float, float]:
     return -c / (2 * m), math.sqrt(-disc) / (2 * m)
 
 
-def mode_run(scheme: str, rho: float, tau: float, T: float, sample: float, maxh: float = 0.45, amp: float = 0.05):
+def mode_run(scheme: str | None, rho: float, tau: float | None, T: float, sample: float, maxh: float = 0.45,
+             amp: float = 0.05, motion: str | None = None):
+    """The l = 2 mode with ``scheme`` at fixed τ, or with the defaults (adaptive BDF2) for scheme = None."""
+    time_keys = {"t_end": T} if scheme is None else {"dt": tau, "t_end": T, "scheme": scheme, "adaptive": False}
     cfg = lipidflow.parse_config({
         "surface": {"shape": "sphere", "maxh": maxh, "perturbation": [{"l": 2, "m": 0, "amplitude": amp}]},
         "model": {"name": "nsh", "rho": rho, "kappa": KAPPA, "upsilon": UPS},
-        "time": {"dt": tau, "t_end": T, "scheme": scheme}})
+        "time": time_keys, **({"mesh": {"motion": motion}} if motion else {})})
     sim = lipidflow.build_simulation(cfg)
     s = sim.surface
     X = s.position
@@ -379,11 +383,11 @@ def part_space(quick: bool, models=None, T: float = 0.4) -> str:
     return "\n".join(lines)
 
 
-from time_accuracy_motions import part_defaults, part_motions, part_residual   # noqa: E402 (issue 21)
+from time_accuracy_motions import part_defaults, part_l2, part_motions, part_residual   # noqa: E402 (issue 21)
 
 PARTS = {"mode": part_mode, "paper": part_paper, "adaptive": part_adaptive, "fixed": part_fixed,
          "adaptive_runs": part_adaptive_runs, "space": part_space, "motions": part_motions,
-         "defaults": part_defaults, "residual": part_residual}
+         "defaults": part_defaults, "residual": part_residual, "l2": part_l2}
 
 
 def main(argv=None) -> int:
@@ -402,7 +406,7 @@ def main(argv=None) -> int:
         suffix = f"_{'_'.join(models)}" if models else ""
         if name == "adaptive" and args.maxh != 0.2:
             suffix += f"_h{args.maxh:g}"
-        if not args.quick and name in ("mode", "paper", "adaptive", "space", "motions", "defaults", "residual"):
+        if not args.quick and name in ("mode", "paper", "adaptive", "space", "motions", "defaults", "residual", "l2"):
             atomic_write_text(HERE / f"time_accuracy_{name}{suffix}.md", text)
         print(text, flush=True)
     return 0

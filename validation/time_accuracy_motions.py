@@ -22,7 +22,6 @@ import lipidflow
 
 HERE = Path(__file__).resolve().parent
 CACHE = HERE.parent / "runs" / "time_accuracy_cache"
-LEVELS = (17.0, 11.5, 10.0)
 T_END = 0.6
 GRID = np.round(np.arange(0.05, 0.6 + 1e-9, 0.01), 10)
 COLUMNS = ("t", "U_H", "E_total", "dissipation", "energy_residual", "area_drift")
@@ -67,19 +66,10 @@ def cached(name: str, cfg: dict):
 
 def answer(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(crossing times t(17), t(11.5), t(10); U_H on GRID) from a cubic spline through the step history."""
-    from scipy.interpolate import CubicSpline
-    from scipy.optimize import brentq
+    from time_accuracy import _answer    # noqa: PLC0415 (time_accuracy imports this module)
 
-    t, u = h[:, 0], h[:, 1]
-    keep = np.concatenate([[True], np.diff(t) > 1e-14])
-    t, u = t[keep], u[keep]
-    sp = CubicSpline(t, u)
-    tc = []
-    for lv in LEVELS:
-        below = np.flatnonzero(u <= lv)
-        n = below[0] if len(below) else None
-        tc.append(np.nan if n is None else (t[0] if n == 0 else brentq(lambda x: float(sp(x)) - lv, t[n - 1], t[n])))
-    return np.array(tc), sp(GRID)
+    out = _answer(h[:, :2], GRID)
+    return out[len(GRID):], out[:len(GRID)]
 
 
 def fixed(model, maxh, scheme, motion, tau):
@@ -116,6 +106,8 @@ def part_motions(quick: bool = False) -> str:
             for scheme, motion in COMBOS:
                 if maxh < 0.3 and (scheme, motion) == ("bdf2", "bgn"):
                     continue       # first order and no better than Euler + BGN at 0.3 (below); not repeated
+                if maxh < 0.3 and (scheme, motion) == ("euler", "area"):
+                    continue       # (time) the BDF2 limit of the same motion stands for it
                 if maxh < 0.2 and motion == "bgn":
                     continue
                 tcs, us = [], []
@@ -155,7 +147,9 @@ def part_defaults(quick: bool = False) -> str:
            "| model | motion | controller | steps | wall s | U_H(t) error | crossing-time error | stalled | dt_min |",
            "|" + "---|" * 9]
     for model in ("nsh", "lh"):
-        for motion, ctrl in (("area", "i"), ("area", "pi"), ("bgn", "i")):
+        for motion, ctrl in (("area", "i"), ("area", "pi"), ("bgn", "i"))[: 3 if model == "nsh" else None]:
+            if model != "nsh" and ctrl == "pi":
+                continue
             key = (model, 0.3, "bdf2", motion)
             h, wall, steps, rej, items = cached(f"d_{model}_h0.3_{motion}_{ctrl}",
                                                 config(model, 0.3, mesh={"motion": motion},
@@ -171,15 +165,43 @@ def part_defaults(quick: bool = False) -> str:
                        f"{items.get('stalled_accepts', 0)} | {items.get('dt_min_accepts', 0)} |")
             print(out[-1], flush=True)
     out += ["", "## (g) the defaults to t = 1 on coarse to fine meshes (NSH, paper experiment)", "",
-            "| maxh | accepted | rejected | stalled | dt_min | wall s | max |r| / max D | max |area drift| |",
-            "|" + "---|" * 8]
-    for maxh in ((0.5, 0.4, 0.3) if quick else (0.5, 0.4, 0.3, 0.2)):
-        h, wall, steps, rej, items = cached(f"g_nsh_h{maxh:g}", config("nsh", maxh, t_end=1.0))
+            "Capped at 1500 accepted steps: a row with t < 1 did not get there.", "",
+            "| maxh | t reached | accepted | rejected | stalled | dt_min | wall s | max |r| / max D | max |area drift| |",
+            "|" + "---|" * 9]
+    for maxh in ((0.4, 0.3) if quick else (0.4, 0.3, 0.2, 0.5)):
+        h, wall, steps, rej, items = cached(f"g_nsh_h{maxh:g}", config("nsh", maxh, t_end=1.0,
+                                                                      time={"max_steps": 1500}))
         r, D = np.abs(h[1:, 4]), h[1:, 3]
-        out.append(f"| {maxh:g} | {steps} | {rej} | {items.get('stalled_accepts', 0)} | "
+        out.append(f"| {maxh:g} | {h[-1, 0]:.3g} | {steps} | {rej} | {items.get('stalled_accepts', 0)} | "
                    f"{items.get('dt_min_accepts', 0)} | {wall:.0f} | {r.max() / D.max():.2%} | "
                    f"{np.abs(h[:, 5]).max():.1e} |")
         print(out[-1], flush=True)
+    return "\n".join(out)
+
+
+def part_l2(quick: bool = False) -> str:
+    """(i) the l = 2 relaxation with the defaults against theory (docs/numerics.md §12): the time error (defaults
+    against fixed-τ BDF2 at τ = 0.005 on the same mesh) and the space error (that reference against theory)."""
+    from time_accuracy import analytic_mode, fit_mode, mode_run   # noqa: PLC0415
+
+    out = ["## (i) l = 2 relaxation with the defaults against theory", "",
+           "NSH, κ = 0.2, υ = 1, amplitude 0.05; σ, ω fitted to a(t) = ∫(|X| − R₀)Y₂₀/∫Y₂₀² (as in (a)). 'time' = "
+           "defaults − fixed BDF2 τ = 0.005 (same mesh), 'space' = that reference − theory.", "",
+           "| ρ | maxh | quantity | theory | reference τ = 0.005 | defaults | time error | space error | wall s (defaults) |",
+           "|" + "---|" * 9]
+    for maxh in ((0.2,) if quick else (0.2, 0.15)):
+        for rho, T, t_min in ((0.0, 2.0, 0.3), (1.0, 6.0, 0.5)):
+            ref, _, R = mode_run("bdf2", rho, 0.005, T, 0.04, maxh=maxh)
+            cfg_rec = mode_run(None, rho, None, T, 0.04, maxh=maxh)
+            sig_ex, om_ex = analytic_mode(2, R, rho)
+            fr, fd = fit_mode(ref, rho, t_min), fit_mode(cfg_rec[0], rho, t_min)
+            for k, (name, ex) in enumerate((("σ", sig_ex), ("ω", om_ex))):
+                if rho == 0 and k == 1:
+                    continue
+                out.append(f"| {rho:g} | {maxh:g} | {name} | {ex:.4f} | {fr[k]:.4f} | {fd[k]:.4f} | "
+                           f"{(fd[k] - fr[k]) / abs(ex):+.2%} | {(fr[k] - ex) / abs(ex):+.2%} | "
+                           f"{cfg_rec[1]:.0f} |")
+                print(out[-1], flush=True)
     return "\n".join(out)
 
 

@@ -144,11 +144,13 @@ print(f"area drift: largest |A/A0 - 1| = {e['area_drift'].abs().max():.2e}; "
 
 # %%
 # On a mesh this coarse the balance is only approximate: the two energy curves in the middle panel separate,
-# and ``energy_residual`` takes both signs (the numbers above). With adaptive BDF2 the positive part is a space
-# error of the first, fast steps: measured on this config to t = 0.3, its maximum is 14.9, 13.6 and 4.0 at
-# ``maxh`` = 0.4, 0.3 and 0.2 (against a peak dissipation of about 65). The paper's backward-Euler step
-# (``time.scheme = "euler"``, τ = 2e-3) keeps it ≤ 0.15 on the same meshes: its residual is numerical
-# dissipation, negative, and shrinks with τ.
+# and ``energy_residual`` (r = ∂_τE + D with the scheme's own difference quotient of E) takes both signs (the
+# numbers above). Its first step carries the initial layer (V⁰ = 0 against the bending force). After it, r has
+# a time part, O(τ²) for BDF2 and O(τ) for Euler, and a space part: with fixed τ at maxh 0.3
+# (``validation/time_accuracy.py residual``, table (h)) the mean of r over t ≥ 0.05 is +1.1 … +1.3 for BDF2 at
+# τ = 0.01 … 0.0025 — the same at every τ, a space error — against a peak dissipation of about 66, while the
+# paper's scheme (``time.scheme = "euler"``, BGN) has −2.5, −1.5, −0.9 at τ = 0.005, 0.0025, 0.00125: numerical
+# dissipation, shrinking with τ (docs/numerics.md §8).
 
 # %%
 # The surface, coloured by H

@@ -304,8 +304,7 @@ def test_good_mesh_file_runs(tmp_path):
     res = runner.invoke(app, ["run", str(p), "--out", str(tmp_path / "out")])
     assert res.exit_code == 0, res.stderr
     s = json.loads((tmp_path / "out" / "summary.json").read_text())
-    # the faceted hull loses area fast at first; the area feedback returns it within constraints.area_relaxation_time
-    assert abs(s["area_drift"]) < 1e-2 and s["area"] == pytest.approx(4 * np.pi, rel=0.05)
+    assert abs(s["area_drift"]) < 1e-3 and s["area"] == pytest.approx(4 * np.pi, rel=0.05)
 
 
 def test_a_cadence_override_replaces_the_files_other_form(tmp_path):

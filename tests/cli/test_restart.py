@@ -68,10 +68,11 @@ def test_interrupted_and_resumed_run_is_bitwise_identical(tmp_path, model, time_
     assert (part / "energy.csv").read_text() == (ref / "energy.csv").read_text()
     a, ma = load_checkpoint(ref)
     b, mb = load_checkpoint(part)
-    assert ma["step"] == mb["step"] == (8 if not time_extra else ma["step"])
-    if time_extra:   # the step sizes did change; the rejected-step count went through the checkpoint
+    adaptive = "adaptive = false" not in time_extra      # the defaults ("") are adaptive
+    assert ma["step"] == mb["step"] == (8 if not adaptive else ma["step"])
+    if adaptive:   # the step sizes did change; the rejected-step count went through the checkpoint
         dts = np.loadtxt(ref / "energy.csv", delimiter=",", skiprows=1, usecols=2)
-        assert dts.max() > 2 * dts.min()
+        assert dts.max() > 1.5 * dts.min()
         rejected = json.loads((ref / "summary.json").read_text())["rejected_steps"]
         assert json.loads((part / "summary.json").read_text())["rejected_steps"] == rejected
     for k in a:

@@ -37,8 +37,12 @@ perturbation = [ {{ l = 3, m = 2, amplitude = {amplitude} }} ]
 name = "{model}"
 {extra}
 [time]
+scheme = "euler"    # the paper's scheme: its discrete energy inequality is what the energy test asserts
+adaptive = false
 dt = 1e-2
 t_end = {t_end}
+[mesh]
+motion = "bgn"
 [output]
 vtk_every = 3
 checkpoint_every = 2

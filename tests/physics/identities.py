@@ -40,8 +40,8 @@ def positions(st):
 def pair(model_a, model_b, beta0, maxh=0.4, tau=5e-3, stepper=ALEStepper):
     sa, sb = sphere(1.0, maxh, PERT), sphere(1.0, maxh, PERT)
     a, b = stepper(model_a, sa, tau), stepper(model_b, sb, tau)
-    a.initialize(beta=beta0)
-    b.initialize(beta=beta0)
+    for st in (a, b):    # a model without β (NSH) starts from its own fields
+        st.initialize(**({"beta": beta0} if "beta" in st.state.fields else {}))
     return a, b
 
 

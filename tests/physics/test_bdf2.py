@@ -27,7 +27,8 @@ def bdf2_coefficients(omega):
 
 def _l2_mode(scheme, n=None, rho=0.0, adaptive=None):
     """U_H and the volume at t = T/4, …, T of the l = 2 mode (amplitude 0.3) on a coarse sphere."""
-    time = {"dt": T / n, "t_end": T, "scheme": scheme} if n else {"t_end": T, "scheme": scheme, **adaptive}
+    time = ({"dt": T / n, "t_end": T, "scheme": scheme, "adaptive": False} if n
+            else {"t_end": T, "scheme": scheme, **adaptive})
     cfg = lipidflow.parse_config({"surface": {"shape": "sphere", "maxh": 0.45,
                                               "perturbation": [{"l": 2, "m": 0, "amplitude": 0.3}]},
                                   "model": {"name": "nsh", "rho": rho}, "time": time})

@@ -72,7 +72,7 @@ def test_bdf2_starts_with_bdf1_and_registered_schemes_reach_the_config():
         assert lipidflow.parse_config({"time": {"scheme": "test_scheme"}}).time.scheme == "test_scheme"
     finally:
         from lipidflow.timestepping import schemes
-        schemes._REGISTRY.pop("test_scheme")
+        schemes._REGISTRY.classes.pop("test_scheme")
     with pytest.raises(lipidflow.ConfigError, match="time.scheme"):
         lipidflow.parse_config({"time": {"scheme": "test_scheme"}})
     assert issubclass(BDF2, Scheme)

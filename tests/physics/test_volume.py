@@ -165,7 +165,8 @@ def test_order_models_keep_the_volume_and_the_energy_law(name):
         "surface": {"maxh": 0.45, "perturbation": [{"l": 2, "m": 0, "amplitude": 0.3}]},
         "initial": {"beta": {"mean": 0.5, "patch": {"direction": [0.0, 0.0, 1.0], "radius_deg": 40.0,
                                                      "value": 0.66, "width_deg": 10.0}}},
-        "time": {"dt": 0.01, "t_end": 0.06}, "output": {"vtk_every": 0, "plot": False}})
+        "time": {"scheme": "euler", "adaptive": False, "dt": 0.01, "t_end": 0.06}, "mesh": {"motion": "bgn"},
+        "output": {"vtk_every": 0, "plot": False}})
     sim = build_simulation(cfg)
     V0 = sim.diagnostics["volume"]
     E = [sim.diagnostics["E_total"]]

@@ -225,8 +225,8 @@ class ConstraintsConfig(_Strict):
     """The time T over which the target moves linearly to ``reduced_volume``; then it is held."""
     volume_compliance: Annotated[float, Field(ge=0, le=1e-2)] = 1e-5
     """c in the regularisation ε = c·A₀R_A²/υ of the constraint (a tiny membrane permeability; needed at v = 1)."""
-    area_relaxation_time: Annotated[float, Field(ge=0, le=10)] = 0.2
-    """T_A of the area feedback: a PI loop that returns the area to A₀ in time max(T_A, 2τ); 0 = restore A₀ in every step (the 1/τ rule of earlier versions)."""
+    area_relaxation_time: Annotated[float, Field(ge=0, le=10)] = 0.0
+    """T_A of the area feedback: 0 (the default) restores A₀ in every step; T_A > 0 is a PI loop that returns the area to A₀ in time max(T_A, 2τ) (no 1/τ jumps after a step-size cut, but first order in τ; docs/numerics.md §13)."""
 
     @model_validator(mode="after")
     def _deflation_keys(self):

@@ -54,8 +54,7 @@ class Simulation:
     surface : Surface
         The evolving surface the stepper moves.
     stepper : ALEStepper
-        The time stepper (:class:`~lipidflow.timestepping.ale.ALEStepper` or
-        :class:`~lipidflow.timestepping.bdf2.BDF2Stepper`); its τ is the first step.
+        The time stepper (any scheme and mesh motion); its τ is the first step, its clock the run's clock.
     t_end : float
         End time of the run (keyword-only, as all the following).
     max_steps : int, optional
@@ -76,9 +75,9 @@ class Simulation:
     Attributes
     ----------
     clock : Clock
-        Steps taken, simulated time t and the τ of the next step.
+        The stepper's clock: steps taken, simulated time t and the τ of the next step.
     state : lipidflow.discretization.state.State
-        The stepper's fields at the current time (``V``, ``H``, ``p``, ``fields["beta"]``, …).
+        The stepper's fields at the current time (``V``, ``H``, ``p``, ``fields[name]``, …).
     diagnostics : dict
         The diagnostics of the current state (:func:`~lipidflow.diagnostics.energies.evaluate`: energies,
         dissipation, area, volume, mesh quality, field statistics).
@@ -95,11 +94,7 @@ class Simulation:
 
     Examples
     --------
-    >>> sim = Simulation(model, surface, stepper, t_end=1.0)
-    >>> sim.initialize(beta=2 / 3)
-    >>> cb = sim.add_callback(lambda s: print(s.clock.t, s.diagnostics["U_H"]), IterationInterval(10))
-    >>> sim.run()          # or: while not sim.done: sim.step()
-    'finished'
+    See the module docstring.
     """
 
     def __init__(self, model, surface, stepper: ALEStepper, *, t_end: float, max_steps: int | None = None,
@@ -240,20 +235,9 @@ class Simulation:
         return not (c.t < self.t_end * (1 - 1e-12) - 1e-14 and (self.max_steps is None or c.step < self.max_steps))
 
     def request_stop(self, reason: str) -> None:
-        """Stop before the next step (the run ends "interrupted", with a checkpoint).
-
-        Parameters
-        ----------
-        reason : str
-            Starts :attr:`message` (``"<reason> at step n, t=…; resume with --resume"``).
-
-        Notes
-        -----
-        :meth:`run` checks the request before each step and then raises KeyboardInterrupt; a run that is done
-        after the current step finishes normally. The checkpoint is written by the checkpoint writer, if one is
-        registered (:func:`~lipidflow.build.build_simulation` with an output folder). :meth:`step` does not
-        look at the request.
-        """
+        """Stop before the next step: :meth:`run` then raises KeyboardInterrupt (status "interrupted", message
+        ``"<reason> at step n, t=…; resume with --resume"``; the checkpoint writer, if registered, writes on exit).
+        A run that is done after the current step finishes normally; :meth:`step` does not look at the request."""
         self._stop = reason
 
     def _evaluate(self) -> float:

@@ -12,7 +12,6 @@ The scheme (:mod:`~lipidflow.timestepping.schemes`) gives the coefficients, the 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import ngsolve as ngs
 
@@ -24,47 +23,15 @@ from ..geometry.surfaces import Surface
 from ..models.base import Model
 from .constraints import VolumeConstraint
 from .fields import ScalarFieldStep
+from . import restart
+from .clock import Clock, StepTimings
 from .fluid import FluidSystem
 from .history import History
-from .linsolve import SolveError, SolveStats, make_linear_solver
+from .linsolve import SolveError, SolveStats, make_linear_solver   # noqa: F401 (SolveError: re-exported)
 from .motion import MeshMotion, get_motion
 from .schemes import Scheme, get_scheme
 
 __all__ = ["ALEStepper", "Clock", "StepTimings", "SolveError"]
-
-
-@dataclass
-class StepTimings:
-    """Wall times of one step's parts (s)."""
-
-    substeps: float = 0.0
-    assembly: float = 0.0
-    analysis: float = 0.0        # pattern compaction + symbolic analysis (reuse strategy: first step only)
-    factorization: float = 0.0
-    solve: float = 0.0           # triangular solves / Krylov iterations + residual check
-    total: float = 0.0
-    iterations: int = 0          # preconditioner applications of the fluid solve (1: direct)
-    factorized: bool = False     # the fluid matrix of this step was factorised
-
-    @classmethod
-    def with_solve(cls, st: SolveStats, **times) -> "StepTimings":
-        return cls(analysis=st.analysis, factorization=st.factorization, solve=st.solve,
-                   iterations=st.iterations, factorized=st.factorized, **times)
-
-
-class Clock:
-    """Steps taken, the time t^n of the state and the τ of the next step: owned by the stepper (it advances with
-    each step and is restored with the state), read by the loop."""
-
-    def __init__(self, tau: ngs.Parameter):
-        self.step, self.t, self._tau = 0, 0.0, tau
-
-    @property
-    def dt(self) -> float:
-        return self._tau.Get()
-
-    def __repr__(self) -> str:
-        return f"Clock(step={self.step}, t={self.t!r}, dt={self.dt!r})"
 
 
 class ALEStepper:
@@ -417,50 +384,9 @@ class ALEStepper:
 
     # ------------------------------------------------------------------ restart
     def state_arrays(self) -> dict:
-        """Everything a restart needs, as numpy copies of DOF vectors (lifted fields, geometry, histories) plus
-        scalars (the clock among them)."""
-        import numpy as np
-
-        st = self.state
-        out = st.arrays()
-        out["w"] = np.array(self.w.vec.FV().NumPy())
-        out["scalars"] = np.array([st.A0, self.tau.Get(), self.tau_prev.Get(), float(self.clock.step),
-                                   float(st.dissipation)])
-        out["clock"] = np.array([self.clock.t, st.volume_target, st.pressure_jump, st.pressure_power])
-        out.update(self.history.arrays())
-        out["area_feedback"] = np.array([self.area_integral])
-        if self.volume is not None:
-            out.update(self.volume.arrays())
-        if self.estimator is not None:
-            out.update(self.estimator.arrays())
-        return out
+        """Everything a restart needs (:func:`~lipidflow.timestepping.restart.stepper_arrays`)."""
+        return restart.stepper_arrays(self)
 
     def load_state(self, arrays: dict) -> None:
-        """Inverse of ``state_arrays`` (bitwise): geometry, V^n, d^n, H^n, p̃^n, w^n, the extra fields and the
-        histories, the clock, then K_h."""
-        st = self.state
-        st.load(arrays)
-        A0, tau, tau_prev, steps, diss = arrays["scalars"]
-        st.A0 = float(A0)
-        self.tau.Set(float(tau))
-        self.tau_prev.Set(float(tau_prev))
-        self.clock.step = int(steps)
-        st.dissipation = float(diss)
-        if "w" in arrays:
-            self.w.vec.FV().NumPy()[:] = arrays["w"]
-        else:   # Euler checkpoints before the one stepper: w^n = V^n − d^n/τ_{n−1}
-            self.w.vec.data = st.V.vec - (1.0 / float(tau_prev)) * st.d.vec
-        if "clock" in arrays:   # checkpoints before the volume constraint (issue 12) have no clock
-            self.clock.t, st.volume_target, st.pressure_jump, st.pressure_power = (float(x) for x in arrays["clock"])
-        self.history.load(arrays)
-        self.area_integral = self._area_integral_next = (
-            float(arrays["area_feedback"][0]) if "area_feedback" in arrays else 0.0)
-        if self.volume is not None:
-            self.volume.load(arrays)
-        self.linear_solver.load(arrays, "linsolve")
-        for sub in self.substeps:
-            sub.solver.load(arrays, f"linsolve_{sub.spec.name}")
-        if self.estimator is not None:
-            self.estimator.load(arrays)
-        if self.gauss is not None:
-            self.gauss.update()
+        """Inverse of ``state_arrays``, bitwise (:func:`~lipidflow.timestepping.restart.load_stepper`)."""
+        restart.load_stepper(self, arrays)

@@ -20,6 +20,8 @@ import ngsolve as ngs
 from ..discretization.spaces import BND
 from ..discretization.surface_ops import G, div_C, grad_s
 
+from .registry import Registry
+
 __all__ = ["MeshMotion", "BGNMotion", "AreaMotion", "register_motion", "get_motion", "motion_names"]
 
 
@@ -83,24 +85,21 @@ class AreaMotion(MeshMotion):
         return lhs, rhs
 
 
-_REGISTRY: dict[str, type[MeshMotion]] = {}
+_REGISTRY = Registry("mesh.motion")
 
 
 def register_motion(cls: type[MeshMotion]) -> type[MeshMotion]:
     """Register a :class:`MeshMotion` subclass under its ``name`` (``mesh.motion`` in the config)."""
-    _REGISTRY[cls.name] = cls
-    return cls
+    return _REGISTRY.register(cls)
 
 
 def get_motion(name: str) -> MeshMotion:
-    try:
-        return _REGISTRY[name]()
-    except KeyError:
-        raise KeyError(f"mesh.motion must be one of {motion_names()} (got {name!r})") from None
+    """An instance of the registered motion ``name``; KeyError naming the registered ones."""
+    return _REGISTRY.get(name)
 
 
 def motion_names() -> list[str]:
-    return sorted(_REGISTRY)
+    return _REGISTRY.names()
 
 
 register_motion(BGNMotion)

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
+from .registry import Registry
+
 __all__ = ["Scheme", "BDF1", "BDF2", "register_scheme", "get_scheme", "scheme_names"]
 
 
@@ -81,27 +83,21 @@ class BDF2(Scheme):
         return tau / (tau + a0 * (tau + tau1 + tau2))
 
 
-_REGISTRY: dict[str, type[Scheme]] = {}
+_REGISTRY = Registry("time.scheme")
 
 
 def register_scheme(cls: type[Scheme]) -> type[Scheme]:
     """Register a :class:`Scheme` subclass under its ``name`` (``time.scheme`` in the config)."""
-    if not cls.name:
-        raise ValueError(f"scheme class {cls.__name__} has no name")
-    _REGISTRY[cls.name] = cls
-    return cls
+    return _REGISTRY.register(cls)
 
 
 def get_scheme(name: str) -> Scheme:
     """An instance of the registered scheme ``name``; KeyError naming the registered ones."""
-    try:
-        return _REGISTRY[name]()
-    except KeyError:
-        raise KeyError(f"time.scheme must be one of {scheme_names()} (got {name!r})") from None
+    return _REGISTRY.get(name)
 
 
 def scheme_names() -> list[str]:
-    return sorted(_REGISTRY)
+    return _REGISTRY.names()
 
 
 register_scheme(BDF1)

@@ -26,7 +26,7 @@ from matplotlib.ticker import NullFormatter
 import lipidflow
 
 examples = Path(lipidflow.__file__).resolve().parents[2] / "examples"
-common = {"surface.maxh": 0.4, "time.scheme": "euler", "time.adaptive": False, "time.dt": 0.025,
+common = {"surface.maxh": 0.4, "time.scheme": "euler", "time.adaptive": False, "mesh.motion": "bgn", "time.dt": 0.025,
           "time.t_end": 0.5, "output.vtk_dt": 0.25, "output.plot": False}
 cases = {"NSH, H0 = 0": "nsh_sym_demo.toml", "NSH, H0 = -1.77": "nsh_asym_demo.toml",
          "BE": "be_demo.toml", "LH": "lh_demo.toml"}

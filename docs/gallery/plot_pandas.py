@@ -24,7 +24,7 @@ import pandas as pd
 import lipidflow
 
 examples = Path(lipidflow.__file__).resolve().parents[2] / "examples"
-common = {"surface.maxh": 0.4, "time.scheme": "euler", "time.adaptive": False, "time.dt": 0.02,
+common = {"surface.maxh": 0.4, "time.scheme": "euler", "time.adaptive": False, "mesh.motion": "bgn", "time.dt": 0.02,
           "time.t_end": 0.6, "output.vtk_dt": 0.3, "output.plot": False}
 workdir = Path(tempfile.mkdtemp(prefix="lipidflow-gallery-"))
 for kappa in (0.1, 0.2):

@@ -24,7 +24,7 @@ import numpy as np
 import lipidflow
 
 examples = Path(lipidflow.__file__).resolve().parents[2] / "examples"
-euler = {"surface.maxh": 0.4, "time.scheme": "euler", "time.adaptive": False, "time.dt": 0.02,
+euler = {"surface.maxh": 0.4, "time.scheme": "euler", "time.adaptive": False, "mesh.motion": "bgn", "time.dt": 0.02,
          "output.vtk_dt": 0.1, "output.plot": False}
 
 

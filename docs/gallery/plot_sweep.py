@@ -27,7 +27,7 @@ from lipidflow.config import dump_config
 
 examples = Path(lipidflow.__file__).resolve().parents[2] / "examples"
 base = lipidflow.load_config(examples / "nsh_sym_demo.toml", overrides={
-    "surface.maxh": 0.4, "time.scheme": "euler", "time.adaptive": False, "time.dt": 0.02, "time.t_end": 0.4,
+    "surface.maxh": 0.4, "time.scheme": "euler", "time.adaptive": False, "mesh.motion": "bgn", "time.dt": 0.02, "time.t_end": 0.4,
     "output.vtk_dt": 0.2})
 workdir = Path(tempfile.mkdtemp(prefix="lipidflow-gallery-"))
 (workdir / "base.toml").write_text(dump_config(base))

@@ -60,9 +60,9 @@ def test_interrupted_and_resumed_run_is_bitwise_identical(tmp_path, model, time_
     ref, part = tmp_path / "ref", tmp_path / "part"
     assert _run(case, "--out", ref).returncode == 0
     # stop after 5 steps (a checkpoint is written on exit), then resume to t_end
-    assert _run(case, "--out", part, "--set", "time.max_steps=5").returncode == 0
-    assert json.loads((part / "summary.json").read_text())["steps"] == min(5, json.loads(
-        (ref / "summary.json").read_text())["steps"] - 1)
+    stop = min(5, json.loads((ref / "summary.json").read_text())["steps"] - 2)   # stop before the end
+    assert _run(case, "--out", part, "--set", f"time.max_steps={stop}").returncode == 0
+    assert json.loads((part / "summary.json").read_text())["steps"] == stop
     res = _run(case, "--out", part, "--resume")
     assert res.returncode == 0, res.stderr
     assert (part / "energy.csv").read_text() == (ref / "energy.csv").read_text()

@@ -64,7 +64,7 @@ def test_bdf2_starts_with_bdf1_and_registered_schemes_reach_the_config():
     for omega in (0.5, 1.0, 2.0):
         a = BDF2().alphas([1.0, 1.0 / omega])
         assert sum(a) == pytest.approx(0.0, abs=1e-14)
-        assert a[1] * -1.0 + a[2] * -(1.0 + 1.0 / omega) == pytest.approx(-1.0)   # Σα_i(t_i − t^{n+1}) = −τ
+        assert a[1] * -1.0 + a[2] * -(1.0 + 1.0 / omega) == pytest.approx(1.0)   # Σα_i(t_i − t^{n+1}) = τ
 
     class Leapfrog(BDF1):      # a stand-in: only the registry is under test
         name = "test_scheme"

@@ -32,7 +32,7 @@ class Scheme(ABC):
 
     @abstractmethod
     def alphas(self, taus: list[float]) -> tuple[float, ...]:
-        """(α₀, …, α_j) of ∂_τ for the levels available (j = len(taus)); Σα = 0 and Σα_i(t^{n+1−i} − t^{n+1}) = −τ_n."""
+        """(α₀, …, α_j) of ∂_τ for the levels available (j = len(taus)); Σα = 0 and Σα_i(t^{n+1−i} − t^{n+1}) = τ_n."""
 
     @abstractmethod
     def extrapolation(self, taus: list[float]) -> tuple[float, ...]:

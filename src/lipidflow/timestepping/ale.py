@@ -105,21 +105,27 @@ class ALEStepper:
         """[u^n, u^{n−1}, …] (GridFunctions) of a quantity, as many as the scheme has."""
         return [self.current[name], *self.history.levels[name]]
 
+    def _combination(self, name: str, first: int):
+        """Σ_i c_{first+i} u^{n−i} with the coefficient Parameters "e…" (first = 0) or "a…" (first = 1)."""
+        prefix = "e" if first == 0 else "a"
+        out = None
+        for i, u in enumerate(self.levels(name)):
+            term = self.coef[f"{prefix}{first + i}"] * u
+            out = term if out is None else out + term
+        return out
+
     def extrapolated(self, name: str):
         """ũ = Σ e_i u^{n−i} (a CoefficientFunction of the step's coefficients)."""
-        lv = self.levels(name)
-        out = self.coef["e0"] * lv[0]
-        for i in range(1, len(lv)):
-            out = out + self.coef[f"e{i}"] * lv[i]
-        return out
+        return self._combination(name, 0)
 
     def known(self, name: str):
         """Σ_{i≥1} α_i u^{n+1−i}: the known part of τ∂_τu^{n+1}."""
-        lv = self.levels(name)
-        out = self.coef["a1"] * lv[0]
-        for i in range(1, len(lv)):
-            out = out + self.coef[f"a{i + 1}"] * lv[i]
-        return out
+        return self._combination(name, 1)
+
+    def _known_scalar(self, current: float, older: list[float]) -> float:
+        """Σ_{i≥1} α_i q^{n+1−i} of a scalar (area, volume) with its history."""
+        a = self.alphas
+        return a[1] * current + sum(ai * qi for ai, qi in zip(a[2:], older))
 
     def extrapolation_vector(self, name: str):
         lv, e = self.levels(name), self._e
@@ -260,8 +266,7 @@ class ALEStepper:
         only weakly), so ε → 0 without a 1/τ term and r_A is smooth in time."""
         st, a, tau = self.state, self.alphas, self.dt
         if self.area_relaxation <= 0:
-            known = a[1] * An + sum(ai * Ai for ai, Ai in zip(a[2:], self.history.areas))
-            return (a[0] * st.A0 + known) / (tau * area_tilde)
+            return (a[0] * st.A0 + self._known_scalar(An, self.history.areas)) / (tau * area_tilde)
         T = max(self.area_relaxation, 2 * tau)
         # ε at t^{n+1} by the scheme's extrapolation, I by the trapezoidal rule: the loop is as accurate in time as
         # the scheme (ε^n and a rectangle rule lagged r_A by a step: EOC 1.61 instead of 1.84 without the feedback)
@@ -272,7 +277,7 @@ class ALEStepper:
 
     def _advance(self) -> StepTimings:
         t_start = time.perf_counter()
-        s, st, sysm, a = self.surface, self.state, self.system, None
+        s, st, sysm = self.surface, self.state, self.system
         self._set_coefficients()
         a, tau = self.alphas, self.dt
         for name in st.fields:
@@ -289,8 +294,7 @@ class ALEStepper:
             self.area_rate.Set(self._area_rate(An, s.area() if moved else An))
         if self.volume is not None:
             target = self.volume.target(self.clock.t + tau)
-            known = a[1] * vol_n + sum(ai * Vi for ai, Vi in zip(a[2:], self.history.volumes))
-            self.volume_rate.Set((a[0] * target + known) / tau)
+            self.volume_rate.Set((a[0] * target + self._known_scalar(vol_n, self.history.volumes)) / tau)
             self.system.volume_compliance = self.volume.compliance(st.A0, self.model)
         if self.gauss is not None and moved:
             self.gauss.update()                           # K_h(Γ̃)

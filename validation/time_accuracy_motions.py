@@ -73,10 +73,14 @@ def answer(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def fixed(model, maxh, scheme, motion, tau):
-    tables = {"time": {"scheme": scheme, "adaptive": False, "dt": tau}, "mesh": {"motion": motion}}
+    # both schemes with the graded start (time.startup_levels = 4, BDF2's default; docs/numerics.md §15.4): the
+    # initial layer would otherwise limit the observed orders and make the Richardson limits unreliable
+    tables = {"time": {"scheme": scheme, "adaptive": False, "dt": tau, "startup_levels": 4},
+              "mesh": {"motion": motion}}
     if (scheme, motion) == ("euler", "bgn"):
-        tables["constraints"] = {"area_relaxation_time": 0.0}     # the paper's scheme exactly
-    return cached(f"m_{model}_h{maxh:g}_{scheme}_{motion}_dt{tau:g}", config(model, maxh, **tables))
+        tables["constraints"] = {"area_relaxation_time": 0.0}     # the paper's scheme but for the graded start
+    tag = "_gs4"
+    return cached(f"m_{model}_h{maxh:g}_{scheme}_{motion}_dt{tau:g}{tag}", config(model, maxh, **tables))
 
 
 def limit(values: list[np.ndarray]) -> tuple[np.ndarray, float]:
@@ -97,7 +101,8 @@ def part_motions(quick: bool = False) -> str:
     out = ["## (e) schemes × mesh motions, paper experiment: τ → 0 limits and orders", "",
            "Fixed τ, t ≤ 0.6. t(·) = crossing times of U_H; 'limit' = Richardson limit of the (scheme, motion) from "
            "its three τ with the observed order p; 'EOC max U' = log₂ of the ratio of successive max-norm "
-           "differences of U_H(t) on [0.05, 0.5] (self-convergence). h → 0 limits (time_accuracy_space.md): NSH "
+           "differences of U_H(t) on [0.05, 0.5] (self-convergence). Both schemes with the graded start (the first "
+           "step in 4 halvings, `time.startup_levels`; docs/numerics.md §15.4). h → 0 limits (time_accuracy_space.md): NSH "
            "t(17), t(11.5), t(10) = 0.0779, 0.1637, 0.1923; LH 0.1110, 0.2363, 0.2644.", "",
            "| model | maxh | scheme | motion | τ | steps | wall s | t(17) | t(11.5) | t(10) |", "|" + "---|" * 10]
     limits = {}
@@ -205,6 +210,32 @@ def part_l2(quick: bool = False) -> str:
     return "\n".join(out)
 
 
+def part_startup(quick: bool = False) -> str:
+    """(j) what spoils BDF2's order on the paper experiment: the initial layer. Fixed-τ BDF2, NSH, maxh 0.3, with
+    and without the graded start (time.startup_levels); self-convergence of U_H(t) in the max norm over two windows."""
+    taus = (0.01, 0.005, 0.0025) if quick else (0.01, 0.005, 0.0025, 0.00125)
+    out = ["## (j) the initial layer and the graded start (BDF2, NSH, maxh 0.3, fixed τ)", "",
+           "Max-norm differences of U_H(t) between successive τ and their EOC; 'argmax' = where the larger "
+           "difference is. m = time.startup_levels (the first step in m halvings; docs/numerics.md §15.4).", "",
+           "| m | τ pair | max diff [0.05, 0.5] | EOC | argmax t | max diff [0.1, 0.5] | EOC |", "|" + "---|" * 7]
+    for m in (0, 4):
+        us = []
+        for tau in taus:
+            tables = {"time": {"scheme": "bdf2", "adaptive": False, "dt": tau, "startup_levels": m},
+                      "mesh": {"motion": "area"}}
+            h = cached(f"s_nsh_h0.3_bdf2_m{m}_dt{tau:g}", config("nsh", 0.3, **tables))[0]
+            us.append(answer(h)[1])
+        w1, w2 = (GRID >= 0.05 - 1e-9) & (GRID <= 0.5 + 1e-9), (GRID >= 0.1 - 1e-9) & (GRID <= 0.5 + 1e-9)
+        d = [np.abs(a - b) for a, b in zip(us, us[1:])]
+        for i in range(len(d)):
+            e1 = f"{np.log2(d[i - 1][w1].max() / d[i][w1].max()):.2f}" if i else ""
+            e2 = f"{np.log2(d[i - 1][w2].max() / d[i][w2].max()):.2f}" if i else ""
+            out.append(f"| {m} | {taus[i]:g} / {taus[i + 1]:g} | {d[i][w1].max():.2e} | {e1} | "
+                       f"{GRID[w1][d[i][w1].argmax()]:.2f} | {d[i][w2].max():.2e} | {e2} |")
+            print(out[-1], flush=True)
+    return "\n".join(out)
+
+
 def part_residual(quick: bool = False) -> str:
     """Table (h) from the cached runs of (e) and (g): the energy residual against the dissipation."""
     out = ["## (h) energy_residual r = ∂_τE + D (the scheme's difference quotient) against the dissipation D", "",
@@ -216,6 +247,8 @@ def part_residual(quick: bool = False) -> str:
     for f in sorted(CACHE.glob("m_nsh_*.npz")):
         parts = f.stem.split("_")          # m, nsh, h0.3, scheme, motion, dt...
         maxh, scheme, motion, tau = float(parts[2][1:]), parts[3], parts[4], float(parts[5][2:])
+        if parts[-1] != "gs4":
+            continue                       # before the graded start (cache of an earlier version)
         h = np.load(f, allow_pickle=True)["h"]
         r, D, t = h[1:, 4], h[1:, 3], h[1:, 0]
         sel = t >= 0.05

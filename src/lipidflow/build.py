@@ -16,7 +16,7 @@ from .io.checkpoint import config_fingerprint, load_checkpoint
 from .io.rundir import RunDir
 from .io.writers import (CheckpointWriter, EnergyWriter, PlotWriter, Progress, SummaryWriter, TimingsWriter,
                          VTKWriter)
-from .loop import AdaptiveDt, HalveDt, IterationInterval, Simulation, TimeInterval
+from .loop import AdaptiveDt, GradedStart, HalveDt, IterationInterval, Simulation, TimeInterval
 from .models import get_model
 from .timestepping.ale import ALEStepper
 from .timestepping.constraints import VolumeConstraint
@@ -270,9 +270,10 @@ def build_simulation(cfg: RunConfig, out: Path | str | None = None, *, resume: b
     stepper = build_stepper(cfg, model, surface)
     tc, oc = cfg.time, cfg.output
     policy = HalveDt(tc.max_halvings, log=rundir.log if rundir else None) if tc.on_failure == "halve_dt" else None
+    levels = stepper.scheme.startup_levels if tc.startup_levels is None else tc.startup_levels
     controller = (AdaptiveDt(tc.tol, tc.dt_min, tc.dt_max, stepper.order, log=rundir.log if rundir else None,
                              controller=tc.controller)
-                  if tc.adaptive else None)
+                  if tc.adaptive else GradedStart(tc.dt, levels) if levels > 0 else None)
     sim = Simulation(model, surface, stepper, t_end=tc.t_end, max_steps=tc.max_steps,
                      min_angle_deg=cfg.solver.min_angle_deg, failure_policy=policy, controller=controller)
     if rundir is not None:

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lipidflow.timestepping.schemes import scheme_names
+from lipidflow.timestepping.schemes import get_scheme, scheme_names
 from typer.testing import CliRunner
 
 from lipidflow.cli import app
@@ -69,7 +69,10 @@ def test_interrupted_and_resumed_run_is_bitwise_identical(tmp_path, model, time_
     a, ma = load_checkpoint(ref)
     b, mb = load_checkpoint(part)
     adaptive = "adaptive = false" not in time_extra      # the defaults ("") are adaptive
-    assert ma["step"] == mb["step"] == (8 if not adaptive else ma["step"])
+    # fixed τ: 8 steps of τ, the first of them taken as the scheme's graded start (bdf2: 4 halvings, so the
+    # stop after 5 steps falls inside it and the resumed run continues it)
+    fixed_steps = 8 + get_scheme(time_extra.split('"')[1]).startup_levels if not adaptive else None
+    assert ma["step"] == mb["step"] == (fixed_steps if not adaptive else ma["step"])
     if adaptive:   # the step sizes did change; the rejected-step count went through the checkpoint
         dts = np.loadtxt(ref / "energy.csv", delimiter=",", skiprows=1, usecols=2)
         assert dts.max() > 1.5 * dts.min()

@@ -11,12 +11,14 @@ from lipidflow.timestepping.schemes import BDF1, BDF2, Scheme, get_scheme, regis
 T = 0.4
 
 
-def _mode(scheme, n, motion="area", rho=0.0):
-    """U_H and the volume at t = T/4, …, T, and the energy rows, of the l = 2 mode (amplitude 0.3), fixed τ = T/n."""
+def _mode(scheme, n, motion="area", rho=0.0, startup=0):
+    """U_H and the volume at t = T/4, …, T, and the energy rows, of the l = 2 mode (amplitude 0.3), fixed τ = T/n
+    (``startup`` halvings of the first step: none by default, the solution has no initial layer)."""
     cfg = lipidflow.parse_config({"surface": {"shape": "sphere", "maxh": 0.45,
                                               "perturbation": [{"l": 2, "m": 0, "amplitude": 0.3}]},
                                   "model": {"name": "nsh", "rho": rho},
-                                  "time": {"dt": T / n, "t_end": T, "scheme": scheme, "adaptive": False},
+                                  "time": {"dt": T / n, "t_end": T, "scheme": scheme, "adaptive": False,
+                                           "startup_levels": startup},
                                   "mesh": {"motion": motion}})
     sim = lipidflow.build_simulation(cfg)
     rec, rows = [], []
@@ -55,6 +57,25 @@ def test_every_scheme_keeps_the_energy_law(scheme):
         mean[n] = r[t >= T / 4].mean() / D.max()
     assert abs(mean[20]) < 0.15 and abs(mean[40]) < 0.15, mean
     assert abs(mean[40] - mean[20]) < 0.02, mean
+
+
+def test_graded_start_takes_the_first_step_in_halvings_and_is_more_accurate():
+    """time.startup_levels = m: the first step τ is taken as τ/2^m, τ/2^m, τ/2^{m−1}, …, τ/2 (each the time reached),
+    then τ: the run is on the grid t = nτ from step m + 1 on. On the Stokes l = 2 mode (τ = T/16, BDF2) the start is
+    then more accurate against τ = T/256 (measured: the volume error 5.8e-6 with m = 4, 8.1e-5 with m = 0)."""
+    cfg = lipidflow.parse_config({"surface": {"shape": "sphere", "maxh": 0.6},
+                                  "time": {"dt": 0.08, "t_end": 0.16, "adaptive": False, "startup_levels": 3}})
+    sim = lipidflow.build_simulation(cfg)
+    dts = []
+    sim.add_callback(lambda s: dts.append((s.clock.t, s.row["dt"])))
+    sim.run()
+    assert np.allclose([d for _, d in dts], [0.01, 0.01, 0.02, 0.04, 0.08])
+    assert dts[3][0] == pytest.approx(0.08, abs=1e-15) and sim.clock.t == pytest.approx(0.16, abs=1e-15)
+    assert get_scheme("bdf2").startup_levels > 0 and get_scheme("euler").startup_levels == 0   # the paper's Euler
+    ref, _ = _mode("bdf2", 256, startup=4)
+    graded = np.abs(_mode("bdf2", 16, startup=4)[0] - ref).max(axis=0)
+    plain = np.abs(_mode("bdf2", 16, startup=0)[0] - ref).max(axis=0)
+    assert graded[1] < 0.5 * plain[1], (graded, plain)
 
 
 def test_bdf2_starts_with_bdf1_and_registered_schemes_reach_the_config():

@@ -105,6 +105,8 @@ class TimeConfig(_Strict):
     """Adaptive: the largest step."""
     controller: Literal[tuple(CONTROLLERS)] = "i"
     """Adaptive: the step-size rule, "i" (elementary) or "pi" (PI controller H211b)."""
+    startup_levels: Annotated[int, Field(ge=0, le=12)] | None = None
+    """Fixed τ: take the first step as m + 1 steps τ/2^m, τ/2^m, …, τ/2 (a graded start through the initial layer; docs/numerics.md §15.4). Default: the scheme's (bdf2: 4, euler: 0, the paper's)."""
     on_failure: Literal["stop", "halve_dt"] = "stop"
     """A failed step stops the run ("stop") or is retried from its start with τ/2 ("halve_dt")."""
     max_halvings: Annotated[int, Field(ge=1, le=20)] = 4

@@ -3,6 +3,7 @@ from .adaptive import AdaptiveDt
 from .callbacks import Callback, FunctionCallback, HalveDt, MinAngle, RunFailed, default_checks
 from .schedules import IterationInterval, Schedule, TimeInterval, WallTimeInterval
 from .simulation import Clock, Simulation
+from .startup import GradedStart
 
 __all__ = ["AdaptiveDt", "Callback", "FunctionCallback", "HalveDt", "MinAngle", "RunFailed", "default_checks",
-           "IterationInterval", "Schedule", "TimeInterval", "WallTimeInterval", "Clock", "Simulation"]
+           "IterationInterval", "Schedule", "TimeInterval", "WallTimeInterval", "Clock", "Simulation", "GradedStart"]

@@ -106,7 +106,7 @@ class Simulation:
         self.checks = default_checks(min_angle_deg) if checks is None else list(checks)
         self.failure_policy = failure_policy
         self.controller = controller   # AdaptiveDt: accepts or rejects each step by its local error
-        if controller is not None and stepper.estimator is None:
+        if controller is not None and stepper.estimator is None and getattr(controller, "needs_estimate", True):
             stepper.enable_error_estimate()
         self.record = EnergyRecord(model, surface, self.state)
         self.ledger = EnergyLedger()
@@ -169,6 +169,8 @@ class Simulation:
         state.
         """
         self.stepper.initialize(**initial)
+        if hasattr(self.controller, "initial_dt"):      # a graded start (loop/startup.py)
+            self.stepper.set_dt(self.controller.initial_dt())
         self._evaluate()
         self.row = self.record.row(0, 0.0, self.stepper.dt, self.diagnostics, 0.0, 0.0)
         self.ledger = EnergyLedger(self.diagnostics["E_total"])
@@ -279,7 +281,8 @@ class Simulation:
         """
         policy, ctrl = self.failure_policy, self.controller
         while True:
-            snapshot = self.stepper.state_arrays() if (policy is not None or ctrl is not None) else None
+            snapshot = (self.stepper.state_arrays()
+                        if policy is not None or getattr(ctrl, "needs_snapshot", ctrl is not None) else None)
             try:
                 tim, t_diag = self._try_step()
             except RunFailed as exc:

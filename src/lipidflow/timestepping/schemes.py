@@ -29,6 +29,7 @@ class Scheme(ABC):
     name: str = ""
     order: int = 1     #: order of consistency (the controller's exponent is 1/(order + 1))
     steps: int = 1     #: levels u^n, …, u^{n+1−steps} the formulas need
+    startup_levels: int = 0   #: fixed-τ runs: halvings of the first step (graded start, loop/startup.py)
 
     @abstractmethod
     def alphas(self, taus: list[float]) -> tuple[float, ...]:
@@ -64,6 +65,7 @@ class BDF2(Scheme):
     linear extrapolation ũ = (1 + ω)u^n − ωu^{n−1}; zero-stable for ω < 1 + √2 (the controllers limit growth to 2)."""
 
     name, order, steps = "bdf2", 2, 2
+    startup_levels = 4
 
     def alphas(self, taus):
         if len(taus) < 2:

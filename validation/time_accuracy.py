@@ -9,6 +9,7 @@
     python validation/time_accuracy.py residual  # (h) the energy residual of the runs of (e) (no new runs)
     python validation/time_accuracy.py l2        # (i) l = 2 relaxation with the defaults against theory
     python validation/time_accuracy.py startup   # (j) the initial layer: BDF2 with and without the graded start
+    python validation/time_accuracy.py reparametrize   # (k) mesh.reparametrize_dt: orders, defaults, maxh 0.5
     python validation/time_accuracy.py all
 
 Each part prints a Markdown table and writes it (atomically) to ``validation/time_accuracy_<part>.md``. Fixed-τ
@@ -384,12 +385,12 @@ def part_space(quick: bool, models=None, T: float = 0.4) -> str:
     return "\n".join(lines)
 
 
-from time_accuracy_motions import part_defaults, part_l2, part_motions, part_residual, part_startup   # noqa: E402 (issue 21)
+from time_accuracy_motions import part_defaults, part_l2, part_motions, part_reparametrize, part_residual, part_startup   # noqa: E402 (issue 21)
 
 PARTS = {"mode": part_mode, "paper": part_paper, "adaptive": part_adaptive, "fixed": part_fixed,
          "adaptive_runs": part_adaptive_runs, "space": part_space, "motions": part_motions,
          "defaults": part_defaults, "residual": part_residual, "l2": part_l2,
-         "startup": part_startup}
+         "startup": part_startup, "reparametrize": part_reparametrize}
 
 
 def main(argv=None) -> int:
@@ -409,7 +410,7 @@ def main(argv=None) -> int:
         if name == "adaptive" and args.maxh != 0.2:
             suffix += f"_h{args.maxh:g}"
         if not args.quick and name in ("mode", "paper", "adaptive", "space", "motions", "defaults", "residual", "l2",
-                                                    "startup"):
+                                                    "startup", "reparametrize"):
             atomic_write_text(HERE / f"time_accuracy_{name}{suffix}.md", text)
         print(text, flush=True)
     return 0

@@ -73,13 +73,11 @@ def answer(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def fixed(model, maxh, scheme, motion, tau):
-    # both schemes with the graded start (time.startup_levels = 4, BDF2's default; docs/numerics.md §15.4): the
-    # initial layer would otherwise limit the observed orders and make the Richardson limits unreliable
-    tables = {"time": {"scheme": scheme, "adaptive": False, "dt": tau, "startup_levels": 4},
-              "mesh": {"motion": motion}}
+    # the defaults' start: the graded start (docs/numerics.md §15.4) for BDF2 with the area motion only
+    tables = {"time": {"scheme": scheme, "adaptive": False, "dt": tau}, "mesh": {"motion": motion}}
     if (scheme, motion) == ("euler", "bgn"):
-        tables["constraints"] = {"area_relaxation_time": 0.0}     # the paper's scheme but for the graded start
-    tag = "_gs4"
+        tables["constraints"] = {"area_relaxation_time": 0.0}     # the paper's scheme exactly
+    tag = "_gs4" if (scheme, motion) == ("bdf2", "area") else ""
     return cached(f"m_{model}_h{maxh:g}_{scheme}_{motion}_dt{tau:g}{tag}", config(model, maxh, **tables))
 
 
@@ -101,8 +99,9 @@ def part_motions(quick: bool = False) -> str:
     out = ["## (e) schemes × mesh motions, paper experiment: τ → 0 limits and orders", "",
            "Fixed τ, t ≤ 0.6. t(·) = crossing times of U_H; 'limit' = Richardson limit of the (scheme, motion) from "
            "its three τ with the observed order p; 'EOC max U' = log₂ of the ratio of successive max-norm "
-           "differences of U_H(t) on [0.05, 0.5] (self-convergence). Both schemes with the graded start (the first "
-           "step in 4 halvings, `time.startup_levels`; docs/numerics.md §15.4). h → 0 limits (time_accuracy_space.md): NSH "
+           "differences of U_H(t) on [0.05, 0.5] (self-convergence). BDF2 with the area motion with its graded start "
+           "(the first step in 4 halvings, `time.startup_levels`; docs/numerics.md §15.4), the others without (their "
+           "default). h → 0 limits (time_accuracy_space.md): NSH "
            "t(17), t(11.5), t(10) = 0.0779, 0.1637, 0.1923; LH 0.1110, 0.2363, 0.2644.", "",
            "| model | maxh | scheme | motion | τ | steps | wall s | t(17) | t(11.5) | t(10) |", "|" + "---|" * 10]
     limits = {}
@@ -236,6 +235,48 @@ def part_startup(quick: bool = False) -> str:
     return "\n".join(out)
 
 
+def part_reparametrize(quick: bool = False) -> str:
+    """(k) mesh.reparametrize_dt (a BGN pass with the fields and histories carried, every T_r of simulated time):
+    fixed-τ BDF2 orders and limits at maxh 0.3, the default adaptive run with it against that limit, and maxh 0.5
+    to t = 1 (where the area motion alone blows up at t ≈ 0.27)."""
+    T_r = 0.02
+    taus = (0.01, 0.005, 0.0025, 0.00125)
+    out = [f"## (k) reparametrisation every T_r = {T_r:g} (`mesh.reparametrize_dt`), NSH, paper experiment", "",
+           "Fixed-τ BDF2 (graded start) at maxh 0.3: crossing times and self-convergence of U_H(t) on [0.05, 0.5]; "
+           "limit = Richardson (order 2) of the two smallest τ.", "",
+           "| τ | steps | t(17) | t(11.5) | t(10) | max diff to next τ | EOC |", "|" + "---|" * 7]
+    hs = [cached(f"r_nsh_h0.3_bdf2_T{T_r:g}_dt{tau:g}",
+                 config("nsh", 0.3, time={"scheme": "bdf2", "adaptive": False, "dt": tau, "startup_levels": 4},
+                        mesh={"motion": "area", "reparametrize_dt": T_r})) for tau in taus]
+    ans = [answer(h[0]) for h in hs]
+    sel = GRID <= 0.5 + 1e-9
+    d = [np.abs(a[1] - b[1])[sel].max() for a, b in zip(ans, ans[1:])]
+    for i, (tau, h, a) in enumerate(zip(taus, hs, ans)):
+        diff = f"{d[i]:.2e}" if i < len(d) else ""
+        eoc = f"{np.log2(d[i - 1] / d[i]):.2f}" if 0 < i < len(d) else ""
+        out.append(f"| {tau:g} | {h[2]} | " + " | ".join(f"{x:.4f}" for x in a[0]) + f" | {diff} | {eoc} |")
+        print(out[-1], flush=True)
+    lim_tc = ans[-1][0] + (ans[-1][0] - ans[-2][0]) / 3
+    lim_u = ans[-1][1] + (ans[-1][1] - ans[-2][1]) / 3
+    out.append("| **limit** | | " + " | ".join(f"**{x:.4f}**" for x in lim_tc) + " | | |")
+    out += ["", "The defaults (adaptive BDF2, tol 1e-3) with it: maxh 0.3 to t = 0.6 against the limit above; maxh 0.5 "
+            "to t = 1 (capped at 1500 accepted steps).", "",
+            "| maxh | t reached | accepted + rejected | stalled | dt_min | wall s | U_H(t) error | crossing-time error |",
+            "|" + "---|" * 8]
+    for maxh, t_end in ((0.3, T_END), (0.5, 1.0)):
+        h, wall, steps, rej, items = cached(f"r_nsh_h{maxh:g}_defaults_T{T_r:g}_t{t_end:g}",
+                                            config("nsh", maxh, t_end=t_end, time={"max_steps": 1500},
+                                                   mesh={"reparametrize_dt": T_r}))
+        errs = "| "
+        if maxh == 0.3:
+            tc, u = answer(h)
+            errs = f"{np.max(np.abs(u - lim_u) / lim_u):.2%} | {np.max(np.abs(tc - lim_tc) / lim_tc):.2%}"
+        out.append(f"| {maxh:g} | {h[-1, 0]:.3g} | {steps} + {rej} | {items.get('stalled_accepts', 0)} | "
+                   f"{items.get('dt_min_accepts', 0)} | {wall:.0f} | {errs} |")
+        print(out[-1], flush=True)
+    return "\n".join(out)
+
+
 def part_residual(quick: bool = False) -> str:
     """Table (h) from the cached runs of (e) and (g): the energy residual against the dissipation."""
     out = ["## (h) energy_residual r = ∂_τE + D (the scheme's difference quotient) against the dissipation D", "",
@@ -247,13 +288,26 @@ def part_residual(quick: bool = False) -> str:
     for f in sorted(CACHE.glob("m_nsh_*.npz")):
         parts = f.stem.split("_")          # m, nsh, h0.3, scheme, motion, dt...
         maxh, scheme, motion, tau = float(parts[2][1:]), parts[3], parts[4], float(parts[5][2:])
-        if parts[-1] != "gs4":
+        if scheme == "bdf2" and motion == "area" and parts[-1] != "gs4":
             continue                       # before the graded start (cache of an earlier version)
         h = np.load(f, allow_pickle=True)["h"]
         r, D, t = h[1:, 4], h[1:, 3], h[1:, 0]
         sel = t >= 0.05
         out.append(f"| {maxh:g} | {scheme} | {motion} | {tau:g} | {np.abs(r[1:]).max() / D.max():.2%} | "
                    f"{r[0] / D.max():.2%} | {r[sel].mean():.3g} | {D.max():.3g} |")
+    out += ["", "The early phase in h: BDF2 at τ = 5e-4 (time error negligible: τ = 2.5e-4 changed the ratio by < 0.01 "
+            "at maxh 0.3), t ≤ 0.05; mean r and mean D over t ∈ [0.01, 0.05] (while the velocity ramps up; r is "
+            "linear in V there, D quadratic).", "",
+            "| motion | maxh | mean r | mean D | mean r / mean D |", "|---|---|---|---|---|"]
+    for motion in ("area", "bgn"):
+        for maxh in ((0.3,) if quick else (0.3, 0.2, 0.15)):
+            h = cached(f"e_nsh_h{maxh:g}_bdf2_{motion}_early",
+                       config("nsh", maxh, t_end=0.05, time={"scheme": "bdf2", "adaptive": False, "dt": 5e-4},
+                              mesh={"motion": motion}))[0]
+            sel = h[:, 0] > 0.01
+            r, D = h[sel, 4].mean(), h[sel, 3].mean()
+            out.append(f"| {motion} | {maxh:g} | {r:.3g} | {D:.3g} | {r / D:+.1%} |")
+            print(out[-1], flush=True)
     return "\n".join(out)
 
 

@@ -135,7 +135,7 @@ def build_stepper(cfg: RunConfig, model, surface) -> ALEStepper:
                       field_iterations=sv.beta_iterations, solver=solver,
                       volume=build_volume_constraint(cfg, surface), scheme=cfg.time.scheme,
                       motion=mc.motion, area_relaxation=cfg.constraints.area_relaxation_time,
-                      initial_passes=mc.initial_passes)
+                      initial_passes=mc.initial_passes, reparametrize_dt=mc.reparametrize_dt)
 
 
 #: an initial surface closer than this to v = 1 cannot be deflated (no area-preserving volume change of a sphere)
@@ -270,7 +270,10 @@ def build_simulation(cfg: RunConfig, out: Path | str | None = None, *, resume: b
     stepper = build_stepper(cfg, model, surface)
     tc, oc = cfg.time, cfg.output
     policy = HalveDt(tc.max_halvings, log=rundir.log if rundir else None) if tc.on_failure == "halve_dt" else None
-    levels = stepper.scheme.startup_levels if tc.startup_levels is None else tc.startup_levels
+    # the graded start by default only for motions smooth in time: BGN contracts the node distribution by a fixed
+    # factor per *step*, so τ/2^m steps would move the nodes ∝ 2^m/τ (energy residual 30× peak D at τ = 0.0025)
+    levels = ((stepper.scheme.startup_levels if stepper.motion.smooth_nodes else 0) if tc.startup_levels is None
+              else tc.startup_levels)
     controller = (AdaptiveDt(tc.tol, tc.dt_min, tc.dt_max, stepper.order, log=rundir.log if rundir else None,
                              controller=tc.controller)
                   if tc.adaptive else GradedStart(tc.dt, levels) if levels > 0 else None)

@@ -50,9 +50,13 @@ ADAPTIVE_BDF2 = 'scheme = "bdf2"\nadaptive = true\ntol = 1e-5'
 FIXED = {name: f'scheme = "{name}"\nadaptive = false' for name in scheme_names()}   # every registered scheme
 
 
+REPARAMETRIZED = "tol = 1e-4\n[mesh]\nreparametrize_dt = 0.02"   # the defaults; passes carry the estimator's levels
+
+
 @pytest.mark.parametrize("model,time_extra", [("nsh", FIXED["euler"]), ("lh", FIXED["euler"]), ("lh", FIXED["bdf2"]),
-                                              ("lh", ADAPTIVE_BDF2), ("nsh", "")],
-                         ids=["nsh-euler", "lh-euler", "lh-bdf2", "lh-bdf2-adaptive", "nsh-defaults"])
+                                              ("lh", ADAPTIVE_BDF2), ("nsh", ""), ("nsh", REPARAMETRIZED)],
+                         ids=["nsh-euler", "lh-euler", "lh-bdf2", "lh-bdf2-adaptive", "nsh-defaults",
+                              "nsh-reparametrized"])
 def test_interrupted_and_resumed_run_is_bitwise_identical(tmp_path, model, time_extra):
     """Also for the multistep scheme with step-size control: its history (V^{n−1}, w, β^{n−1}, the estimator's
     levels and step sizes) and the controller's state are in the checkpoint."""

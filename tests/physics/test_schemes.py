@@ -11,7 +11,7 @@ from lipidflow.timestepping.schemes import BDF1, BDF2, Scheme, get_scheme, regis
 T = 0.4
 
 
-def _mode(scheme, n, motion="area", rho=0.0, startup=0):
+def _mode(scheme, n, motion="area", rho=0.0, startup=0, reparametrize_dt=None):
     """U_H and the volume at t = T/4, …, T, and the energy rows, of the l = 2 mode (amplitude 0.3), fixed τ = T/n
     (``startup`` halvings of the first step: none by default, the solution has no initial layer)."""
     cfg = lipidflow.parse_config({"surface": {"shape": "sphere", "maxh": 0.45,
@@ -19,7 +19,7 @@ def _mode(scheme, n, motion="area", rho=0.0, startup=0):
                                   "model": {"name": "nsh", "rho": rho},
                                   "time": {"dt": T / n, "t_end": T, "scheme": scheme, "adaptive": False,
                                            "startup_levels": startup},
-                                  "mesh": {"motion": motion}})
+                                  "mesh": {"motion": motion, "reparametrize_dt": reparametrize_dt}})
     sim = lipidflow.build_simulation(cfg)
     rec, rows = [], []
     sim.add_callback(lambda s: rec.append([s.diagnostics["U_H"], s.diagnostics["volume"]]),
@@ -76,6 +76,18 @@ def test_graded_start_takes_the_first_step_in_halvings_and_is_more_accurate():
     graded = np.abs(_mode("bdf2", 16, startup=4)[0] - ref).max(axis=0)
     plain = np.abs(_mode("bdf2", 16, startup=0)[0] - ref).max(axis=0)
     assert graded[1] < 0.5 * plain[1], (graded, plain)
+
+
+def test_reparametrization_keeps_the_order_and_the_shape():
+    """mesh.reparametrize_dt = T/8: a BGN pass with every field and history level carried to the new nodes at each
+    multiple of T/8 (τ-independent, so the space discretisation does not depend on τ). BDF2 on the Stokes l = 2 mode
+    keeps its order in the volume (fitted rate ≥ 1.75 against T/256 with the same reparametrisation; measured 1.9)
+    and the nodes moved (the run differs from the one without)."""
+    ref, _ = _mode("bdf2", 256, reparametrize_dt=T / 8)
+    err = np.array([np.abs(_mode("bdf2", n, reparametrize_dt=T / 8)[0] - ref).max(axis=0) for n in (16, 32, 64)])
+    assert _rate(err[:, 1]) >= 1.75, err
+    plain, _ = _mode("bdf2", 64)
+    assert np.abs(plain - _mode("bdf2", 64, reparametrize_dt=T / 8)[0]).max() > 1e-9
 
 
 def test_bdf2_starts_with_bdf1_and_registered_schemes_reach_the_config():

@@ -106,7 +106,7 @@ class TimeConfig(_Strict):
     controller: Literal[tuple(CONTROLLERS)] = "i"
     """Adaptive: the step-size rule, "i" (elementary) or "pi" (PI controller H211b)."""
     startup_levels: Annotated[int, Field(ge=0, le=12)] | None = None
-    """Fixed τ: take the first step as m + 1 steps τ/2^m, τ/2^m, …, τ/2 (a graded start through the initial layer; docs/numerics.md §15.4). Default: the scheme's (bdf2: 4, euler: 0, the paper's)."""
+    """Fixed τ: take the first step as m + 1 steps τ/2^m, τ/2^m, …, τ/2 (a graded start through the initial layer; docs/numerics.md §15.4). Default: the scheme's (bdf2: 4, euler: 0, the paper's), 0 with motion = "bgn"."""
     on_failure: Literal["stop", "halve_dt"] = "stop"
     """A failed step stops the run ("stop") or is retried from its start with τ/2 ("halve_dt")."""
     max_halvings: Annotated[int, Field(ge=1, le=20)] = 4
@@ -137,6 +137,8 @@ class MeshConfig(_Strict):
     """Mesh motion, a registered one: "area" (local-area-preserving, smooth in time) or "bgn" (the paper's; first order in τ)."""
     initial_passes: Annotated[int, Field(ge=0, le=200)] = 3
     """BGN passes with V = 0 on the initial surface before t = 0 (tangential node redistribution)."""
+    reparametrize_dt: Annotated[float, Field(gt=0, le=10)] | None = None
+    """Simulated time between tangential reparametrisations: one BGN pass with V = 0 moves the nodes and every field is carried to them (docs/numerics.md §15.1); none if unset."""
 
     @field_validator("motion")
     @classmethod

@@ -43,16 +43,16 @@ class ALEStepper:
     model's extra fields and the fluid system. ``initialize`` sets the initial state (docs/numerics.md §5),
     ``step`` advances it, ``state_arrays``/``load_state`` are the restart format (bitwise).
 
-    ``area_relaxation`` T_A: the area feedback drives A toward A₀ with dA/dt = (A₀ − A)/T_A, discretised by the
-    scheme; T_A = 0 restores A₀ in every step (the feedback rate then holds (area drift)/τ, which gives the local
-    error estimate a floor when τ shrinks; docs/numerics.md §13, §15.3). ``initial_passes`` BGN passes with V = 0
-    redistribute the initial nodes tangentially before t = 0.
+    ``area_relaxation`` T_A of the area feedback (0: A₀ restored in every step; docs/numerics.md §13);
+    ``initial_passes`` BGN passes with V = 0 redistribute the initial nodes before t = 0; ``reparametrize_dt``: one
+    such pass with the fields carried along (:meth:`reparametrize`) at each multiple of it (None: never).
     """
 
     def __init__(self, model: Model, surface: Surface, dt: float, area_correction: bool = True,
                  inverse: str = "pardiso", field_iterations: int = 1, solver="reuse",
                  volume: VolumeConstraint | None = None, *, scheme: str | Scheme = "euler",
-                 motion: str | MeshMotion = "bgn", area_relaxation: float = 0.0, initial_passes: int = 3):
+                 motion: str | MeshMotion = "bgn", area_relaxation: float = 0.0, initial_passes: int = 3,
+                 reparametrize_dt: float | None = None):
         self.model, self.surface = model, surface
         self.scheme = get_scheme(scheme) if isinstance(scheme, str) else scheme
         self.motion = get_motion(motion) if isinstance(motion, str) else motion
@@ -63,6 +63,7 @@ class ALEStepper:
         self.linear_solver = make_linear_solver(solver, inverse) if isinstance(solver, str) else solver
         self.area_correction, self.area_relaxation = area_correction, float(area_relaxation)
         self.initial_passes = int(initial_passes)
+        self.reparametrize_dt = reparametrize_dt   # one BGN pass with field transfer at each multiple of it
         self.area_integral = self._area_integral_next = 0.0   # I of the area feedback's PI loop (T_A > 0)
         self.tau = ngs.Parameter(dt)
         self.tau_prev = ngs.Parameter(dt)  # τ of the previous step
@@ -165,19 +166,19 @@ class ALEStepper:
     # ------------------------------------------------------------------ initial state
     def initialize(self, velocity=(0.0, 0.0, 0.0), angular_velocity=(0.0, 0.0, 0.0),
                    redistribute: int | None = None, **initial_fields) -> None:
-        """V^0 = a + ω × X, d^0 = 0, w^0 = V^0, H^0 = the (F3) curvature of Γ_h^0, extra fields φ⁰ (docs/numerics.md §5).
+        """V^0 = a + ω × X, d^0 = 0, w^0 = V^0, H^0 = the motion's curvature of Γ_h^0, extra fields φ⁰ (numerics §5).
 
         ``redistribute`` (default: the stepper's ``initial_passes``) BGN passes (F3)+(F4) with V = 0 first move the
-        nodes tangentially toward the distribution BGN maintains. H^0 is then the curvature (F3) itself assigns
-        to Γ_h^0 (a final pass without moving): the L²-projected weak curvature differs from it by O(h²)
-        (U_H 20.49 vs 20.65 at maxh 0.3), which would appear as a spurious energy jump in step 1.
+        nodes tangentially toward the distribution BGN maintains. H^0 is then the curvature the motion's own
+        curvature equation assigns to Γ_h^0 (``motion.initial_curvature``): another discrete curvature differs from
+        it by O(h²) (U_H 20.49 vs 20.65 at maxh 0.3), which would appear as a spurious energy jump in step 1.
         ``initial_fields`` give initial values of extra fields by name (a number or a CoefficientFunction;
         default: the field's declared initial value).
         """
         st, mesh = self.state, self.surface.mesh
         for _ in range(self.initial_passes if redistribute is None else redistribute):
             redistribute_mesh(self.surface, self.Xs, self.Ss, self.inverse)
-        H0 = redistribute_mesh(self.surface, self.Xs, self.Ss, self.inverse, move=False)
+        H0 = self.motion.initial_curvature(self.surface, self.Xs, self.Ss, self.inverse)
         X = self.surface.position
         V0 = ngs.CF(tuple(float(v) for v in velocity)) + ngs.Cross(ngs.CF(tuple(map(float, angular_velocity))), X)
         st.V.Set(V0, definedon=mesh.Boundaries(BND))
@@ -206,12 +207,17 @@ class ALEStepper:
     # ------------------------------------------------------------------ one step
     def step(self) -> StepTimings:
         """Advance one step (``local_error`` is then its estimated local error, or None without an estimator)."""
+        t0 = self.clock.t
         if self.estimator is None:
-            return self._advance()
-        tau = self.dt
-        self.estimator.begin()
-        tim = self._advance()
-        self.local_error = self.estimator.finish(tau)
+            tim = self._advance()
+        else:
+            tau = self.dt
+            self.estimator.begin()
+            tim = self._advance()
+            self.local_error = self.estimator.finish(tau)
+        T = self.reparametrize_dt
+        if T and int(self.clock.t / T + 1e-9) > int(t0 / T + 1e-9):
+            self.reparametrize(1)   # at the first step at or past each multiple of T (stateless: restart-safe)
         return tim
 
     def _set_coefficients(self) -> None:
@@ -257,13 +263,10 @@ class ALEStepper:
         return s
 
     def _area_rate(self, An: float, area_tilde: float) -> float:
-        """r_A of (F2), the relative area rate ∫Div_C V/A asked of the step (docs/numerics.md §13).
-
-        T_A = 0: A^{n+1} = A₀ in every step, r_A = (α₀A₀ + α₁A^n + α₂A^{n−1})/(τÃ) — a pre-existing drift δ becomes
-        δ/τ in Div_C V, which grows without bound as τ shrinks. T_A > 0: a PI loop on the relative drift
-        ε = A/A₀ − 1, r_A = −2ε/T − I at t^{n+1}, İ = ε/T², T = max(T_A, 2τ) (critically damped in time T): I learns the rate
-        σ at which the space discretisation changes the area (∫Div_C V_o ≠ ∫Div_C V where V_o − V is tangential
-        only weakly), so ε → 0 without a 1/τ term and r_A is smooth in time."""
+        """r_A of (F2), the relative area rate ∫Div_C V/A asked of the step (docs/numerics.md §13). T_A = 0: asks
+        for A^{n+1} = A₀ (a drift δ becomes δ/τ in Div_C V). T_A > 0: a PI loop on ε = A/A₀ − 1, r_A = −2ε/T − I at
+        t^{n+1}, İ = ε/T², T = max(T_A, 2τ), critically damped in time T (I learns the space discretisation's
+        area source, so ε → 0 without a 1/τ term)."""
         st, a, tau = self.state, self.alphas, self.dt
         if self.area_relaxation <= 0:
             return (a[0] * st.A0 + self._known_scalar(An, self.history.areas)) / (tau * area_tilde)
@@ -365,19 +368,21 @@ class ALEStepper:
 
     def reparametrize(self, passes: int = 1) -> None:
         """Move the nodes of Γ^n tangentially by ``passes`` BGN passes with V = 0 (the shape is kept up to the P2
-        interpolation) and carry every field and history to the new nodes, q ← q + ∇q·r (docs/numerics.md
-        §15.1). The nodal time histories no longer belong to the nodes: the next step starts the scheme anew."""
+        interpolation) and carry every field and every history level (d and the older levels too: the history of
+        the point now at the node, and the error estimate's levels) to the new nodes, q ← q + ∇q·r
+        (docs/numerics.md §15.1): the scheme and its estimate go on with their full histories."""
         from .history import carry_to_new_nodes
 
         st = self.state
-        carry = {"V": st.V, "H": st.H, "w": self.w, **st.fields}
+        carry = {"V": st.V, "H": st.H, "w": self.w, "d": st.d, **st.fields}
+        carry.update({f"{name}_{i}": gf for name, lv in self.history.levels.items() for i, gf in enumerate(lv)})
+        if self.estimator is not None:
+            carry.update(self.estimator.levels_to_carry())
         carry_to_new_nodes(self.surface, self.Xs, self.Ss, self.inverse, carry, passes)
-        st.d.vec[:] = 0.0
+        if self.estimator is not None:
+            self.estimator.carried()
         if self.gauss is not None:
             self.gauss.update()
-        if self.estimator is not None:
-            self.estimator.reset()
-        self.history.filled = 0
 
     def solver_arrays(self) -> dict:
         """The linear solvers' restart state (checkpoints only: a retried step keeps the solvers as they are)."""

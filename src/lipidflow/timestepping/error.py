@@ -88,6 +88,26 @@ class LocalErrorEstimator:
         """No history (at the initial state)."""
         self.taus, self.done, self.last = [], 0, None
 
+    def levels_to_carry(self) -> dict:
+        """The stored levels, for a reparametrisation to carry to the new nodes (the positions as their
+        differences from X^n: those are fields on Γ^n; :meth:`carried` adds the new X^n back)."""
+        out, D = {}, self.surface.displacement
+        self._position_diffs = []
+        for name, lv in self.levels.items():
+            for i, gf in enumerate(lv):
+                if name == "X":
+                    diff = ngs.GridFunction(gf.space)
+                    diff.vec.data = gf.vec - D.vec
+                    self._position_diffs.append((gf, diff))
+                    gf = diff
+                out[f"err_{name}_{i}"] = gf
+        return out
+
+    def carried(self) -> None:
+        for gf, diff in self._position_diffs:
+            gf.vec.data = diff.vec + self.surface.displacement.vec
+        self._position_diffs = []
+
     def begin(self) -> None:
         """Store q^n as level 0 (shifting the older ones), before the step."""
         for name, gf in self.current.items():

@@ -17,6 +17,8 @@ from abc import ABC, abstractmethod
 
 import ngsolve as ngs
 
+from ..discretization import quadrature
+from ..discretization.redistribution import redistribute_mesh
 from ..discretization.spaces import BND
 from ..discretization.surface_ops import G, div_C, grad_s
 
@@ -41,6 +43,11 @@ class MeshMotion(ABC):
     @abstractmethod
     def terms(self, step, V, H, e, psi, Y, nu, extra_trials=(), extra_tests=()):
         """The mesh rows for the trial functions (V, H, e, extra) tested with (ψ, Y, extra tests)."""
+
+    def initial_curvature(self, surface, Xs, Ss, inverse: str) -> ngs.GridFunction:
+        """H⁰: the curvature this motion's curvature equation assigns to Γ_h^0 (e = 0), so that step 1 has no
+        spurious jump of U_H (docs/numerics.md §5). Default: (F3), the BGN curvature."""
+        return redistribute_mesh(surface, Xs, Ss, inverse, move=False)
 
 
 class BGNMotion(MeshMotion):
@@ -83,6 +90,26 @@ class AreaMotion(MeshMotion):
                ngs.InnerProduct(grad_s(phi), grad_s(chi)) - Vn * div_nu * chi + lam * chi + mu * phi]
         rhs = -div_psiN - ngs.InnerProduct(c, Y) / tau
         return lhs, rhs
+
+    def initial_curvature(self, surface, Xs, Ss, inverse: str) -> ngs.GridFunction:
+        """(B3) with e = 0: (H ν·N, ψ) = −(Div_C(ψN), 1) for all ψ ∈ P2 (the (F3) curvature differs by O(h²):
+        U_H 20.61 vs 20.49 on the paper surface at maxh 0.3, a jump in step 1 that the energy residual saw as
+        ΔU_H/τ₁)."""
+        bnd = surface.mesh.Boundaries(BND)
+        N = ngs.GridFunction(Xs)
+        N.Set(surface.normal, definedon=bnd)
+        h, psi = Ss.TnT()
+        dS = surface.ds(quadrature.SYSTEM)
+        a = ngs.BilinearForm(Ss)
+        a += (h * psi * ngs.InnerProduct(surface.normal, N)).Compile() * dS
+        f = ngs.LinearForm(Ss)
+        f += (-(ngs.InnerProduct(grad_s(psi), N) + psi * div_C(N))).Compile() * dS
+        H = ngs.GridFunction(Ss, "H")
+        with ngs.TaskManager():
+            a.Assemble()
+            f.Assemble()
+            H.vec.data = a.mat.Inverse(Ss.FreeDofs(), inverse=inverse) * f.vec
+        return H
 
 
 _REGISTRY = Registry("mesh.motion")

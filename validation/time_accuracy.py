@@ -10,6 +10,7 @@
     python validation/time_accuracy.py l2        # (i) l = 2 relaxation with the defaults against theory
     python validation/time_accuracy.py startup   # (j) the initial layer: BDF2 with and without the graded start
     python validation/time_accuracy.py reparametrize   # (k) mesh.reparametrize_dt: orders, defaults, maxh 0.5
+    python validation/time_accuracy.py agreement # (l) Euler's limit from smaller τ against BDF2's (NSH, area)
     python validation/time_accuracy.py all
 
 Each part prints a Markdown table and writes it (atomically) to ``validation/time_accuracy_<part>.md``. Fixed-τ
@@ -385,12 +386,13 @@ def part_space(quick: bool, models=None, T: float = 0.4) -> str:
     return "\n".join(lines)
 
 
-from time_accuracy_motions import part_defaults, part_l2, part_motions, part_reparametrize, part_residual, part_startup   # noqa: E402 (issue 21)
+from time_accuracy_motions import part_agreement, part_defaults, part_l2, part_motions, part_reparametrize, part_residual, part_startup   # noqa: E402 (issue 21)
 
 PARTS = {"mode": part_mode, "paper": part_paper, "adaptive": part_adaptive, "fixed": part_fixed,
          "adaptive_runs": part_adaptive_runs, "space": part_space, "motions": part_motions,
          "defaults": part_defaults, "residual": part_residual, "l2": part_l2,
-         "startup": part_startup, "reparametrize": part_reparametrize}
+         "startup": part_startup, "reparametrize": part_reparametrize,
+         "agreement": part_agreement}
 
 
 def main(argv=None) -> int:
@@ -410,7 +412,7 @@ def main(argv=None) -> int:
         if name == "adaptive" and args.maxh != 0.2:
             suffix += f"_h{args.maxh:g}"
         if not args.quick and name in ("mode", "paper", "adaptive", "space", "motions", "defaults", "residual", "l2",
-                                                    "startup", "reparametrize"):
+                                                    "startup", "reparametrize", "agreement"):
             atomic_write_text(HERE / f"time_accuracy_{name}{suffix}.md", text)
         print(text, flush=True)
     return 0

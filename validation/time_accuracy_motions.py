@@ -235,6 +235,26 @@ def part_startup(quick: bool = False) -> str:
     return "\n".join(out)
 
 
+def part_agreement(quick: bool = False) -> str:
+    """(l) Euler's τ → 0 limit with the area motion from two more halvings (its observed order at the τ of (e) is
+    ≈ 0.5, too low for a reliable three-point limit), against BDF2's of table (e); NSH, maxh 0.3."""
+    taus = (0.005, 0.0025, 0.00125, 0.000625, 0.0003125)
+    out = ["## (l) Euler + area, NSH, maxh 0.3: the τ → 0 limit from smaller τ, against BDF2 + area", "",
+           "| τ | steps | wall s | t(17) | t(11.5) | t(10) |", "|---|---|---|---|---|---|"]
+    tcs = []
+    for tau in taus:
+        h, wall, steps, _, _ = fixed("nsh", 0.3, "euler", "area", tau)
+        tcs.append(answer(h)[0])
+        out.append(f"| {tau:g} | {steps} | {wall:.0f} | " + " | ".join(f"{x:.4f}" for x in tcs[-1]) + " |")
+        print(out[-1], flush=True)
+    lim, p = limit(tcs)
+    bdf2, _ = limit([answer(fixed("nsh", 0.3, "bdf2", "area", tau)[0])[0] for tau in TAUS["bdf2"]])
+    out += [f"| **limit** (last three, p {p:.2f}) | | | " + " | ".join(f"**{x:.4f}**" for x in lim) + " |",
+            "| BDF2 + area limit (table (e)) | | | " + " | ".join(f"{x:.4f}" for x in bdf2) + " |", "",
+            f"Largest relative difference of the two limits: {np.max(np.abs(lim - bdf2) / bdf2):.2%}."]
+    return "\n".join(out)
+
+
 def part_reparametrize(quick: bool = False) -> str:
     """(k) mesh.reparametrize_dt (a BGN pass with the fields and histories carried, every T_r of simulated time):
     fixed-τ BDF2 orders and limits at maxh 0.3, the default adaptive run with it against that limit, and maxh 0.5
@@ -295,9 +315,8 @@ def part_residual(quick: bool = False) -> str:
         sel = t >= 0.05
         out.append(f"| {maxh:g} | {scheme} | {motion} | {tau:g} | {np.abs(r[1:]).max() / D.max():.2%} | "
                    f"{r[0] / D.max():.2%} | {r[sel].mean():.3g} | {D.max():.3g} |")
-    out += ["", "The early phase in h: BDF2 at τ = 5e-4 (time error negligible: τ = 2.5e-4 changed the ratio by < 0.01 "
-            "at maxh 0.3), t ≤ 0.05; mean r and mean D over t ∈ [0.01, 0.05] (while the velocity ramps up; r is "
-            "linear in V there, D quadratic).", "",
+    out += ["", "The early phase in h: BDF2 at τ = 5e-4 (the fixed-τ rows above put the time part of r far below this), "
+            "t ≤ 0.05; mean r and mean D over t ∈ [0.01, 0.05] (while the velocity ramps up).", "",
             "| motion | maxh | mean r | mean D | mean r / mean D |", "|---|---|---|---|---|"]
     for motion in ("area", "bgn"):
         for maxh in ((0.3,) if quick else (0.3, 0.2, 0.15)):

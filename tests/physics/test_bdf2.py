@@ -26,8 +26,9 @@ def bdf2_coefficients(omega):
 
 
 def _l2_mode(scheme, n=None, rho=0.0, adaptive=None):
-    """U_H and the volume at t = T/4, …, T of the l = 2 mode (amplitude 0.3) on a coarse sphere."""
-    time = ({"dt": T / n, "t_end": T, "scheme": scheme, "adaptive": False} if n
+    """U_H and the volume at t = T/4, …, T of the l = 2 mode (amplitude 0.3) on a coarse sphere (fixed τ: without
+    the graded start, the solution has no initial layer and the test measures the scheme alone)."""
+    time = ({"dt": T / n, "t_end": T, "scheme": scheme, "adaptive": False, "startup_levels": 0} if n
             else {"t_end": T, "scheme": scheme, **adaptive})
     cfg = lipidflow.parse_config({"surface": {"shape": "sphere", "maxh": 0.45,
                                               "perturbation": [{"l": 2, "m": 0, "amplitude": 0.3}]},
@@ -143,8 +144,8 @@ def test_adaptive_euler_uses_the_first_order_estimate():
 
 def test_reparametrize_keeps_the_shape_and_carries_the_fields():
     """BGN passes with V = 0 move the nodes tangentially: area and volume change by O(h³) only, a field that is a
-    function of the position (here V = X) is carried to the new nodes (it stays ≈ X there), and the next step
-    restarts the history (BDF1)."""
+    function of the position (here V = X) is carried to the new nodes (it stays ≈ X there), and the scheme keeps
+    its history (the next step is a BDF2 step, with d carried too)."""
     import ngsolve as ngs
 
     from lipidflow.diagnostics.energies import max_norm
@@ -162,9 +163,13 @@ def test_reparametrize_keeps_the_shape_and_carries_the_fields():
     assert abs(s.area() / A - 1) < 1e-4 and abs(s.volume() / vol - 1) < 1e-4
     # carried: V(x_new) ≈ x_new; not carried it would be off by the node motion
     assert max_norm(s, st.state.V - s.position) < 0.1 * moved
-    assert st.history.filled == 0
+    st.state.V.vec[:] = 0.0
     st.step()
-    assert st.alphas == (1.0, -1.0) and st.history.filled == 1    # BDF1 first
+    filled = st.history.filled
+    st.reparametrize(passes=1)
+    assert st.history.filled == filled == 1
+    st.step()
+    assert len(st.alphas) == 3                                    # BDF2, not a restart with BDF1
 
 
 def test_adaptive_bdf2_estimates_v_from_the_fifth_step_on():

@@ -76,7 +76,7 @@ def run(tmp_path_factory):
     the Simulation is kept (at its last step, where the last frame was written)."""
     out = tmp_path_factory.mktemp("vtk") / "r"
     cfg = lipidflow.load_config(DEMO, overrides={
-        "surface.maxh": 0.4, "time.adaptive": False, "time.dt": 1e-2, "time.t_end": 0.04,
+        "surface.maxh": 0.4, "time.adaptive": False, "time.dt": 1e-2, "time.t_end": 0.04, "time.startup_levels": 0,
         "output.vtk_dt": None, "output.vtk_every": 2, "output.plot": False})
     sim = lipidflow.prepare_run(cfg, out)
     assert sim.run() == "finished"

@@ -165,8 +165,7 @@ class Simulation:
 
         Notes
         -----
-        The clock is reset to step 0, t = 0; ``diagnostics``, ``row`` and the energy ledger start from this
-        state.
+        The clock is reset to step 0, t = 0; ``diagnostics``, ``row`` and the energy ledger start from this state.
         """
         self.stepper.initialize(**initial)
         if hasattr(self.controller, "initial_dt"):      # a graded start (loop/startup.py)
@@ -281,8 +280,8 @@ class Simulation:
         """
         policy, ctrl = self.failure_policy, self.controller
         while True:
-            snapshot = (self.stepper.state_arrays()
-                        if policy is not None or getattr(ctrl, "needs_snapshot", ctrl is not None) else None)
+            keep = policy is not None or getattr(ctrl, "needs_snapshot", ctrl is not None)
+            snapshot = self.stepper.state_arrays() if keep else None
             try:
                 tim, t_diag = self._try_step()
             except RunFailed as exc:

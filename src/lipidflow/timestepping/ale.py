@@ -21,10 +21,10 @@ from ..discretization.spaces import BND, pressure_p1, scalar_p2, vector_p2
 from ..discretization.state import State
 from ..geometry.surfaces import Surface
 from ..models.base import Model
-from .constraints import VolumeConstraint
-from .fields import ScalarFieldStep
 from . import restart
 from .clock import Clock, StepTimings
+from .constraints import VolumeConstraint
+from .fields import ScalarFieldStep
 from .fluid import FluidSystem
 from .history import History
 from .linsolve import SolveError, SolveStats, make_linear_solver   # noqa: F401 (SolveError: re-exported)
@@ -207,17 +207,15 @@ class ALEStepper:
     # ------------------------------------------------------------------ one step
     def step(self) -> StepTimings:
         """Advance one step (``local_error`` is then its estimated local error, or None without an estimator)."""
-        t0 = self.clock.t
-        if self.estimator is None:
-            tim = self._advance()
-        else:
-            tau = self.dt
+        t0, tau = self.clock.t, self.dt
+        if self.estimator is not None:
             self.estimator.begin()
-            tim = self._advance()
+        tim = self._advance()
+        if self.estimator is not None:
             self.local_error = self.estimator.finish(tau)
-        T = self.reparametrize_dt
+        T = self.reparametrize_dt   # a pass at the first step at or past each multiple of T (stateless: restart-safe)
         if T and int(self.clock.t / T + 1e-9) > int(t0 / T + 1e-9):
-            self.reparametrize(1)   # at the first step at or past each multiple of T (stateless: restart-safe)
+            self.reparametrize(1)
         return tim
 
     def _set_coefficients(self) -> None:

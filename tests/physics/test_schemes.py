@@ -72,6 +72,19 @@ def test_graded_start_takes_the_first_step_in_halvings_and_is_more_accurate():
     assert np.allclose([d for _, d in dts], [0.01, 0.01, 0.02, 0.04, 0.08])
     assert dts[3][0] == pytest.approx(0.08, abs=1e-15) and sim.clock.t == pytest.approx(0.16, abs=1e-15)
     assert get_scheme("bdf2").startup_levels > 0 and get_scheme("euler").startup_levels == 0   # the paper's Euler
+    # after the start the rule leaves τ alone: a failure policy's halved τ is kept (time.on_failure = "halve_dt")
+    from types import SimpleNamespace
+    from lipidflow.loop import GradedStart
+
+    fake = SimpleNamespace(clock=SimpleNamespace(t=0.0), stepper=SimpleNamespace(dt=None))
+    fake.stepper.set_dt = lambda dt: setattr(fake.stepper, "dt", dt)
+    rule = GradedStart(0.08, 3)
+    for t, expected in ((0.01, 0.01), (0.04, 0.04), (0.08, 0.08)):
+        fake.clock.t = t
+        assert rule.judge(fake, None) and fake.stepper.dt == pytest.approx(expected)
+    fake.clock.t, fake.stepper.dt = 0.12, 0.04
+    rule.judge(fake, None)
+    assert fake.stepper.dt == 0.04
     ref, _ = _mode("bdf2", 256, startup=4)
     graded = np.abs(_mode("bdf2", 16, startup=4)[0] - ref).max(axis=0)
     plain = np.abs(_mode("bdf2", 16, startup=0)[0] - ref).max(axis=0)

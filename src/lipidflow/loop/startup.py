@@ -29,8 +29,13 @@ class GradedStart:
         return self.dt / 2 ** self.levels
 
     def judge(self, sim, snapshot) -> bool:
+        """Set the next step: t while t < τ, τ once t = τ; afterwards τ is left alone (a failure policy's smaller τ
+        is kept)."""
         t = sim.clock.t
-        sim.stepper.set_dt(t if t < self.dt * (1 - 1e-12) else self.dt)
+        if t < self.dt * (1 - 1e-12):
+            sim.stepper.set_dt(t)
+        elif t <= self.dt * (1 + 1e-12):
+            sim.stepper.set_dt(self.dt)
         return True
 
     def checkpoint_meta(self) -> dict:

@@ -271,7 +271,7 @@ def build_simulation(cfg: RunConfig, out: Path | str | None = None, *, resume: b
     tc, oc = cfg.time, cfg.output
     policy = HalveDt(tc.max_halvings, log=rundir.log if rundir else None) if tc.on_failure == "halve_dt" else None
     # the graded start by default only for motions smooth in time: BGN contracts the node distribution by a fixed
-    # factor per *step*, so τ/2^m steps would move the nodes ∝ 2^m/τ (energy residual 30× peak D at τ = 0.0025)
+    # factor per *step*, so τ/2^m steps would move the nodes ∝ 2^m/τ (energy residual 31× peak D at τ = 0.0025)
     levels = ((stepper.scheme.startup_levels if stepper.motion.smooth_nodes else 0) if tc.startup_levels is None
               else tc.startup_levels)
     controller = (AdaptiveDt(tc.tol, tc.dt_min, tc.dt_max, stepper.order, log=rundir.log if rundir else None,

@@ -92,9 +92,9 @@ class AreaMotion(MeshMotion):
         return lhs, rhs
 
     def initial_curvature(self, surface, Xs, Ss, inverse: str) -> ngs.GridFunction:
-        """(B3) with e = 0: (H ν·N, ψ) = −(Div_C(ψN), 1) for all ψ ∈ P2 (the (F3) curvature differs by O(h²):
-        U_H 20.61 vs 20.49 on the paper surface at maxh 0.3, a jump in step 1 that the energy residual saw as
-        ΔU_H/τ₁)."""
+        """(B3) with e = 0: (H ν·N, ψ) = −(Div_C(ψN), 1) for all ψ ∈ P2. The (F3) curvature differs by O(h²)
+        (U_H(0) 20.578 vs 20.586 on the paper surface at maxh 0.3), a jump in step 1 that the energy residual saw
+        as ΔU_H/τ₁ (docs/numerics.md §5)."""
         bnd = surface.mesh.Boundaries(BND)
         N = ngs.GridFunction(Xs)
         N.Set(surface.normal, definedon=bnd)

@@ -135,7 +135,8 @@ def build_stepper(cfg: RunConfig, model, surface) -> ALEStepper:
                       field_iterations=sv.beta_iterations, solver=solver,
                       volume=build_volume_constraint(cfg, surface), scheme=cfg.time.scheme,
                       motion=mc.motion, area_relaxation=cfg.constraints.area_relaxation_time,
-                      initial_passes=mc.initial_passes, reparametrize_dt=mc.reparametrize_dt)
+                      initial_passes=mc.initial_passes, reparametrize_dt=mc.reparametrize_dt,
+                      tangential_relaxation=mc.tangential_relaxation)
 
 
 #: an initial surface closer than this to v = 1 cannot be deflated (no area-preserving volume change of a sphere)

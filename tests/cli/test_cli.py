@@ -135,6 +135,9 @@ BAD = [
     ("perturbation folds the ellipsoid", "[surface]\nshape = 'ellipsoid'\naxes = [1.0, 1.0, 0.3]\n"
      "perturbation = [ { l = 2, m = 0, amplitude = -0.6 } ]\n", [], "surface would fold"),
     ("maxh beyond the memory", "[surface]\nmaxh = 0.002\n", [], "GB"),
+    ("negative tangential relaxation", "[mesh]\ntangential_relaxation = -1.0\n", [], "mesh.tangential_relaxation"),
+    ("tangential relaxation with bgn", "[mesh]\nmotion = 'bgn'\ntangential_relaxation = 0.01\n", [],
+     "tangential_relaxation applies to motion = \"area\" only"),
 ]
 
 

@@ -2,16 +2,18 @@
 with every smooth-in-time mesh motion, keeps the energy law with a residual that shrinks with τ, starts at the
 lower order and is registered for the config. Restart bit-identity runs for every scheme in
 tests/cli/test_restart.py, translation and rotation in tests/physics/test_nsh_equilibria.py."""
+import ngsolve as ngs
 import numpy as np
 import pytest
 
 import lipidflow
+from lipidflow.discretization.spaces import BND
 from lipidflow.timestepping.schemes import BDF1, BDF2, Scheme, get_scheme, register_scheme, scheme_names
 
 T = 0.4
 
 
-def _mode(scheme, n, motion="area", rho=0.0, startup=0, reparametrize_dt=None):
+def _mode(scheme, n, motion="area", rho=0.0, startup=0, reparametrize_dt=None, relaxation=None):
     """U_H and the volume at t = T/4, …, T, and the energy rows, of the l = 2 mode (amplitude 0.3), fixed τ = T/n
     (``startup`` halvings of the first step: none by default, the solution has no initial layer)."""
     cfg = lipidflow.parse_config({"surface": {"shape": "sphere", "maxh": 0.45,
@@ -19,7 +21,8 @@ def _mode(scheme, n, motion="area", rho=0.0, startup=0, reparametrize_dt=None):
                                   "model": {"name": "nsh", "rho": rho},
                                   "time": {"dt": T / n, "t_end": T, "scheme": scheme, "adaptive": False,
                                            "startup_levels": startup},
-                                  "mesh": {"motion": motion, "reparametrize_dt": reparametrize_dt}})
+                                  "mesh": {"motion": motion, "reparametrize_dt": reparametrize_dt,
+                                           "tangential_relaxation": relaxation}})
     sim = lipidflow.build_simulation(cfg)
     rec, rows = [], []
     sim.add_callback(lambda s: rec.append([s.diagnostics["U_H"], s.diagnostics["volume"]]),
@@ -47,22 +50,25 @@ def test_every_scheme_has_its_order_with_the_area_motion(scheme):
 def test_every_scheme_keeps_the_energy_law(scheme):
     """Inertial l = 2 mode: energy_residual = ∂_τE + D (the scheme's own difference quotient of E) balances the
     dissipation: its mean over t ≥ T/4 is within 15 % of max D, and it is converged in τ (changes by < 2 % of max D
-    from τ = T/20 to T/40): what is left is the space error of this coarse mesh (measured +10 % for both schemes at
-    maxh 0.45, the same at T/80; docs/numerics.md §8). A wrong D (sign, factor) or a wrong ∂_τE fails both."""
+    from τ = T/40 to T/80, both ≤ the default tangential relaxation time 0.01, so the node motion is the same
+    function of the shape): what is left is the space error of this coarse mesh (measured +2.9 % Euler, +3.5 %
+    BDF2 at maxh 0.45; +10 % without the tangential relaxation; docs/numerics.md §8). A wrong D (sign, factor) or
+    a wrong ∂_τE fails both."""
     mean = {}
-    for n in (20, 40):
+    for n in (40, 80):
         _, rows = _mode(scheme, n, rho=1.0)
         t = np.arange(1, len(rows)) * T / n
         r, D = rows[1:, 0], rows[1:, 1]
         mean[n] = r[t >= T / 4].mean() / D.max()
-    assert abs(mean[20]) < 0.15 and abs(mean[40]) < 0.15, mean
-    assert abs(mean[40] - mean[20]) < 0.02, mean
+    assert abs(mean[40]) < 0.15 and abs(mean[80]) < 0.15, mean
+    assert abs(mean[80] - mean[40]) < 0.02, mean
 
 
 def test_graded_start_takes_the_first_step_in_halvings_and_is_more_accurate():
     """time.startup_levels = m: the first step τ is taken as τ/2^m, τ/2^m, τ/2^{m−1}, …, τ/2 (each the time reached),
     then τ: the run is on the grid t = nτ from step m + 1 on. On the Stokes l = 2 mode (τ = T/16, BDF2) the start is
-    then more accurate against τ = T/256 (measured: the volume error 5.8e-6 with m = 4, 8.1e-5 with m = 0)."""
+    then more accurate against τ = T/256 (measured without the tangential relaxation: the volume error 5.8e-6 with
+    m = 4, 8.1e-5 with m = 0)."""
     cfg = lipidflow.parse_config({"surface": {"shape": "sphere", "maxh": 0.6},
                                   "time": {"dt": 0.08, "t_end": 0.16, "adaptive": False, "startup_levels": 3}})
     sim = lipidflow.build_simulation(cfg)
@@ -85,9 +91,11 @@ def test_graded_start_takes_the_first_step_in_halvings_and_is_more_accurate():
     fake.clock.t, fake.stepper.dt = 0.12, 0.04
     rule.judge(fake, None)
     assert fake.stepper.dt == 0.04
-    ref, _ = _mode("bdf2", 256, startup=4)
-    graded = np.abs(_mode("bdf2", 16, startup=4)[0] - ref).max(axis=0)
-    plain = np.abs(_mode("bdf2", 16, startup=0)[0] - ref).max(axis=0)
+    # without the tangential relaxation: its cap T = max(T_r, τ) would make the node motion of the τ/2^m steps
+    # differ from that of the τ = T/16 > T_r steps, a space effect mixed into this time-error comparison
+    ref, _ = _mode("bdf2", 256, startup=4, relaxation=0.0)
+    graded = np.abs(_mode("bdf2", 16, startup=4, relaxation=0.0)[0] - ref).max(axis=0)
+    plain = np.abs(_mode("bdf2", 16, startup=0, relaxation=0.0)[0] - ref).max(axis=0)
     assert graded[1] < 0.5 * plain[1], (graded, plain)
 
 
@@ -124,3 +132,42 @@ def test_bdf2_starts_with_bdf1_and_registered_schemes_reach_the_config():
     with pytest.raises(lipidflow.ConfigError, match="time.scheme"):
         lipidflow.parse_config({"time": {"scheme": "test_scheme"}})
     assert issubclass(BDF2, Scheme)
+
+
+def _coarse_paper_run(relaxation):
+    """The paper experiment on maxh 0.5 (fixed τ = 2e-3, BDF2, t ≤ 0.3): the largest |V| and the largest area
+    where the P2 normal field N of the curved elements has turned away from ν (ν·N < 0.5) over the run."""
+    cfg = lipidflow.parse_config({"surface": {"shape": "sphere", "maxh": 0.5,
+                                              "perturbation": [{"l": 5, "m": 3, "amplitude": 0.5}]},
+                                  "model": {"name": "nsh", "kappa": 0.2},
+                                  "time": {"dt": 2e-3, "t_end": 0.3, "adaptive": False},
+                                  "mesh": {"tangential_relaxation": relaxation}})
+    sim = lipidflow.build_simulation(cfg)
+    s = sim.stepper.surface
+    N = ngs.GridFunction(sim.stepper.Xs)
+    worst = {"speed": 0.0, "turned": 0.0}
+
+    def watch(sim_):
+        N.Set(s.normal, definedon=s.mesh.Boundaries(BND))
+        turned = float(s.integrate(ngs.IfPos(0.5 - ngs.InnerProduct(N, s.normal), 1.0, 0.0)))
+        worst["speed"] = max(worst["speed"], sim_.row["max_speed"])
+        worst["turned"] = max(worst["turned"], turned)
+        if sim_.row["max_speed"] > 20:
+            sim_.request_stop("blown up")
+
+    sim.add_callback(watch)
+    try:
+        sim.run()
+    except (Exception, KeyboardInterrupt):   # noqa: BLE001 - a blown-up run fails or is stopped; its record stays
+        pass
+    return worst
+
+
+def test_tangential_relaxation_keeps_coarse_curved_elements_from_turning_over():
+    """docs/numerics.md §15.1: without the tangential relaxation the area motion lets the curved P2 elements of the
+    paper experiment at maxh 0.5 turn over (ν·N < 0 from t ≈ 0.24) and the run blows up (max |V| 85 at t ≈ 0.27,
+    measured); with the default T_r = 0.01 no element turns and |V| stays ≤ 2.8 (measured)."""
+    relaxed = _coarse_paper_run(None)
+    assert relaxed["turned"] == 0.0 and relaxed["speed"] < 4.0, relaxed
+    plain = _coarse_paper_run(0.0)
+    assert plain["turned"] > 0.0 and plain["speed"] > 10.0, plain

@@ -139,6 +139,8 @@ class MeshConfig(_Strict):
     """BGN passes with V = 0 on the initial surface before t = 0 (tangential node redistribution)."""
     reparametrize_dt: Annotated[float, Field(gt=0, le=10)] | None = None
     """Simulated time between tangential reparametrisations: one BGN pass with V = 0 moves the nodes and every field is carried to them (docs/numerics.md §15.1); none if unset."""
+    tangential_relaxation: Annotated[float, Field(ge=0, le=10)] | None = None
+    """motion = "area" only: relaxation time T_r of the nodes toward BGN's distribution, V_o += r/max(T_r, τ) with r one BGN pass's displacement (docs/numerics.md §15.1); unset: 0.01; 0: off."""
 
     @field_validator("motion")
     @classmethod
@@ -146,6 +148,12 @@ class MeshConfig(_Strict):
         if v not in motion_names():
             raise ValueError(f"must be one of {motion_names()}")
         return v
+
+    @model_validator(mode="after")
+    def _relaxation_of_area(self):
+        if self.tangential_relaxation and self.motion != "area":
+            raise ValueError(f"tangential_relaxation applies to motion = \"area\" only, not {self.motion!r}")
+        return self
 
 
 _CADENCES = {"csv": 1, "vtk": 50, "checkpoint": 100}  # default steps between energy.csv rows / frames / checkpoints

@@ -8,29 +8,46 @@ from . import quadrature
 from .spaces import vector_p2
 from .surface_ops import G, div_C
 
-__all__ = ["bgn_pass", "redistribute_mesh", "weak_mean_curvature"]
+__all__ = ["BGNPass", "bgn_pass", "redistribute_mesh", "weak_mean_curvature"]
+
+
+class BGNPass:
+    """One BGN pass with V = 0 on the current surface, without moving it: (H, d) of
+    (H ν, Y) + (G(d), G(Y)) = −(Div_C Y, 1), (d·ν, ψ) = 0 (docs/numerics.md §5). The forms are built once and
+    reassembled on the surface as it is at each call (the mesh motions call it every step, with a reusing
+    ``solver``: an object with ``solve(mat, rhs, sol)``; None: a direct factorisation per call)."""
+
+    def __init__(self, surface: Surface, Xs, Ss, inverse: str = "pardiso", solver=None):
+        self.fes = fes = ngs.FESpace([Ss, Xs])
+        (H, d), (psi, Y) = fes.TnT()
+        nu, dS = surface.normal, surface.ds(quadrature.SYSTEM)
+        self.a = ngs.BilinearForm(fes)
+        self.a += (H * ngs.InnerProduct(nu, Y) + ngs.InnerProduct(G(d), G(Y))).Compile() * dS
+        self.a += (ngs.InnerProduct(d, nu) * psi).Compile() * dS
+        self.f = ngs.LinearForm(fes)
+        self.f += (-div_C(Y)).Compile() * dS
+        self.sol = ngs.GridFunction(fes)
+        self.inverse, self.solver = inverse, solver
+
+    def solve(self):
+        """(H, d) on the current surface: the components of one GridFunction (overwritten by the next call)."""
+        with ngs.TaskManager():
+            self.a.Assemble()
+            self.f.Assemble()
+            if self.solver is None:
+                self.sol.vec.data = self.a.mat.Inverse(self.fes.FreeDofs(), inverse=self.inverse) * self.f.vec
+            else:
+                self.solver.solve(self.a.mat, self.f.vec, self.sol.vec)
+        return self.sol.components[0], self.sol.components[1]
 
 
 def bgn_pass(surface: Surface, Xs, Ss, inverse: str = "pardiso"):
-    """One BGN pass with V = 0 on the current surface, without moving it: (H, d) of
-    (H ν, Y) + (G(d), G(Y)) = −(Div_C Y, 1), (d·ν, ψ) = 0 (docs/numerics.md §5)."""
-    fes = ngs.FESpace([Ss, Xs])
-    (H, d), (psi, Y) = fes.TnT()
-    nu, dS = surface.normal, surface.ds(quadrature.SYSTEM)
-    a = ngs.BilinearForm(fes)
-    a += (H * ngs.InnerProduct(nu, Y) + ngs.InnerProduct(G(d), G(Y))).Compile() * dS
-    a += (ngs.InnerProduct(d, nu) * psi).Compile() * dS
-    f = ngs.LinearForm(fes)
-    f += (-div_C(Y)).Compile() * dS
-    sol = ngs.GridFunction(fes)
-    with ngs.TaskManager():
-        a.Assemble()
-        f.Assemble()
-        sol.vec.data = a.mat.Inverse(fes.FreeDofs(), inverse=inverse) * f.vec
+    """One BGN pass with V = 0 (:class:`BGNPass`), returned as new GridFunctions (H, d)."""
+    Hc, dc = BGNPass(surface, Xs, Ss, inverse).solve()
     H = ngs.GridFunction(Ss, "H")
-    H.vec.data = sol.components[0].vec
+    H.vec.data = Hc.vec
     d = ngs.GridFunction(Xs, "d")
-    d.vec.data = sol.components[1].vec
+    d.vec.data = dc.vec
     return H, d
 
 

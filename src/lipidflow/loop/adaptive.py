@@ -53,12 +53,14 @@ class AdaptiveDt(Callback):
     Notes
     -----
     A step at dt_min is accepted whatever its error (reported as ``dt_min_accepts``). So is a retry whose
-    estimate fell by less than (τ_retry/τ)^{(k+1)/2} (half the order) from the rejected attempt's
+    estimate fell by less than (τ_retry/τ)^{(k+1)/4} (a quarter of the local order) from the rejected attempt's
     (``stalled_accepts``): the estimate then has a part that does not shrink with τ, which more rejections
-    cannot remove (measured: the area feedback of BDF2, (α₀A₀ + α₁Aⁿ + α₂Aⁿ⁻¹)/(τÃ), puts a term ∝ area drift/τ
-    into V, whose Milne estimate then tends to a constant as τ → 0; without this rule it drove τ to dt_min;
-    docs/numerics.md §15.3). While the history is too short for an estimate (the first k steps) τ stays as
-    given, apart from the shortening at t_end.
+    cannot remove (measured: the per-step area rule, ``constraints.area_relaxation_time = 0``, puts a term ∝ area
+    drift/τ into V, whose Milne estimate then tends to a constant as τ → 0; without this rule it drove τ to
+    dt_min; docs/numerics.md §15.3). With half the order, (τ_retry/τ)^{(k+1)/2}, the rule also fired on retries in
+    the start-up whose estimate fell as τ^1.5 (2 accepts each at maxh 0.5 and 0.2 with the defaults, t ≤ 1).
+    While the history is too short for an estimate (the first k steps) τ stays as given, apart from the
+    shortening at t_end.
 
     Examples
     --------
@@ -120,7 +122,7 @@ class AdaptiveDt(Callback):
         new = self._proposal(tau, err, accepted=err is None or err <= self.tol)
         if err is not None and err > self.tol:
             prev = self._attempt
-            stalled = prev is not None and err > prev[1] * (tau / prev[0]) ** ((self.order + 1) / 2)
+            stalled = prev is not None and err > prev[1] * (tau / prev[0]) ** ((self.order + 1) / 4)
             if stalled:
                 self.stalled_accepts += 1
                 self.log(f"step {sim.clock.step}: local error {err:.3g} > tol {self.tol:g}, but it fell only "

@@ -45,17 +45,20 @@ class ALEStepper:
 
     ``area_relaxation`` T_A of the area feedback (0: A₀ restored in every step; docs/numerics.md §13);
     ``initial_passes`` BGN passes with V = 0 redistribute the initial nodes before t = 0; ``reparametrize_dt``: one
-    such pass with the fields carried along (:meth:`reparametrize`) at each multiple of it (None: never).
+    such pass with the fields carried along (:meth:`reparametrize`) at each multiple of it (None: never);
+    ``tangential_relaxation``: T_r of the area motion's relaxation to BGN's nodes (None: its default, 0: off).
     """
 
     def __init__(self, model: Model, surface: Surface, dt: float, area_correction: bool = True,
                  inverse: str = "pardiso", field_iterations: int = 1, solver="reuse",
                  volume: VolumeConstraint | None = None, *, scheme: str | Scheme = "euler",
                  motion: str | MeshMotion = "bgn", area_relaxation: float = 0.0, initial_passes: int = 3,
-                 reparametrize_dt: float | None = None):
+                 reparametrize_dt: float | None = None, tangential_relaxation: float | None = None):
         self.model, self.surface = model, surface
         self.scheme = get_scheme(scheme) if isinstance(scheme, str) else scheme
         self.motion = get_motion(motion) if isinstance(motion, str) else motion
+        if tangential_relaxation is not None and hasattr(self.motion, "tangential_relaxation"):   # 0: off
+            self.motion.tangential_relaxation = float(tangential_relaxation) or None
         self.order = self.scheme.order
         self.volume = volume          # None: the enclosed volume is free (the paper's setting)
         mesh = surface.mesh
@@ -151,8 +154,7 @@ class ALEStepper:
         return self.tau.Get()
 
     @property
-    def dt_previous(self) -> float:
-        """τ of the last step taken."""
+    def dt_previous(self) -> float:   # τ of the last step taken
         return self.tau_prev.Get()
 
     @property
@@ -266,8 +268,9 @@ class ALEStepper:
         t^{n+1}, İ = ε/T², T = max(T_A, 2τ), critically damped in time T (I learns the space discretisation's
         area source, so ε → 0 without a 1/τ term)."""
         st, a, tau = self.state, self.alphas, self.dt
-        if self.area_relaxation <= 0:
-            return (a[0] * st.A0 + self._known_scalar(An, self.history.areas)) / (tau * area_tilde)
+        if self.area_relaxation <= 0:   # less the motion's own area rate (its tangential relaxation's)
+            rate = (a[0] * st.A0 + self._known_scalar(An, self.history.areas)) / tau - self.motion.area_source
+            return rate / area_tilde
         T = max(self.area_relaxation, 2 * tau)
         # ε at t^{n+1} by the scheme's extrapolation, I by the trapezoidal rule: the loop is as accurate in time as
         # the scheme (ε^n and a rectangle rule lagged r_A by a step: EOC 1.61 instead of 1.84 without the feedback)
@@ -291,6 +294,7 @@ class ALEStepper:
             s.move(shift)                                 # Γ̃
         if self.N is not None:
             self.N.Set(s.normal, definedon=s.mesh.Boundaries(BND))
+        self.motion.prepare(self)                         # the mesh rows' explicit data on Γ̃
         if self.area_correction:
             self.area_rate.Set(self._area_rate(An, s.area() if moved else An))
         if self.volume is not None:
@@ -384,10 +388,7 @@ class ALEStepper:
 
     def solver_arrays(self) -> dict:
         """The linear solvers' restart state (checkpoints only: a retried step keeps the solvers as they are)."""
-        out = self.linear_solver.arrays("linsolve")
-        for sub in self.substeps:
-            out.update(sub.solver.arrays(f"linsolve_{sub.spec.name}"))
-        return out
+        return restart.solver_arrays(self)
 
     # ------------------------------------------------------------------ restart
     def state_arrays(self) -> dict:

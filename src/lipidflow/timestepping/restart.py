@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["stepper_arrays", "load_stepper"]
+__all__ = ["stepper_arrays", "solver_arrays", "load_stepper"]
 
 
 def stepper_arrays(stepper) -> dict:
@@ -21,6 +21,16 @@ def stepper_arrays(stepper) -> dict:
         out.update(stepper.volume.arrays())
     if stepper.estimator is not None:
         out.update(stepper.estimator.arrays())
+    return out
+
+
+def solver_arrays(stepper) -> dict:
+    """The state of the stepper's linear solvers: the fluid system's, the field sub-steps', the mesh motion's."""
+    out = stepper.linear_solver.arrays("linsolve")
+    for sub in stepper.substeps:
+        out.update(sub.solver.arrays(f"linsolve_{sub.spec.name}"))
+    for name, solver in stepper.motion.solvers().items():
+        out.update(solver.arrays(name))
     return out
 
 
@@ -49,6 +59,8 @@ def load_stepper(stepper, arrays: dict) -> None:
     stepper.linear_solver.load(arrays, "linsolve")
     for sub in stepper.substeps:
         sub.solver.load(arrays, f"linsolve_{sub.spec.name}")
+    for name, solver in stepper.motion.solvers().items():
+        solver.load(arrays, name)
     if stepper.estimator is not None:
         stepper.estimator.load(arrays)
     if stepper.gauss is not None:

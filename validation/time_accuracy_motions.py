@@ -258,16 +258,18 @@ def part_agreement(quick: bool = False) -> str:
 def part_reparametrize(quick: bool = False) -> str:
     """(k) mesh.reparametrize_dt (a BGN pass with the fields and histories carried, every T_r of simulated time):
     fixed-τ BDF2 orders and limits at maxh 0.3, the default adaptive run with it against that limit, and maxh 0.5
-    to t = 1 (where the area motion alone blows up at t ≈ 0.27)."""
+    to t = 1 (where the area motion alone blows up at t ≈ 0.27). Without the tangential relaxation (its alternative;
+    docs/numerics.md §15.1)."""
     T_r = 0.02
     taus = (0.01, 0.005, 0.0025, 0.00125)
     out = [f"## (k) reparametrisation every T_r = {T_r:g} (`mesh.reparametrize_dt`), NSH, paper experiment", "",
+           "Instead of the tangential relaxation (`mesh.tangential_relaxation = 0` in every run of this table).", "",
            "Fixed-τ BDF2 (graded start) at maxh 0.3: crossing times and self-convergence of U_H(t) on [0.05, 0.5]; "
            "limit = Richardson (order 2) of the two smallest τ.", "",
            "| τ | steps | t(17) | t(11.5) | t(10) | max diff to next τ | EOC |", "|" + "---|" * 7]
     hs = [cached(f"r_nsh_h0.3_bdf2_T{T_r:g}_dt{tau:g}",
                  config("nsh", 0.3, time={"scheme": "bdf2", "adaptive": False, "dt": tau, "startup_levels": 4},
-                        mesh={"motion": "area", "reparametrize_dt": T_r})) for tau in taus]
+                        mesh={"motion": "area", "reparametrize_dt": T_r, "tangential_relaxation": 0})) for tau in taus]
     ans = [answer(h[0]) for h in hs]
     sel = GRID <= 0.5 + 1e-9
     d = [np.abs(a[1] - b[1])[sel].max() for a, b in zip(ans, ans[1:])]
@@ -286,7 +288,7 @@ def part_reparametrize(quick: bool = False) -> str:
     for maxh, t_end in ((0.3, T_END), (0.5, 1.0)):
         h, wall, steps, rej, items = cached(f"r_nsh_h{maxh:g}_defaults_T{T_r:g}_t{t_end:g}",
                                             config("nsh", maxh, t_end=t_end, time={"max_steps": 1500},
-                                                   mesh={"reparametrize_dt": T_r}))
+                                                   mesh={"reparametrize_dt": T_r, "tangential_relaxation": 0}))
         errs = "| "
         if maxh == 0.3:
             tc, u = answer(h)

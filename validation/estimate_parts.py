@@ -4,6 +4,7 @@
 
     python validation/estimate_parts.py nsh 0.2 3e-4 0.0081      # model, maxh, tol, t_end
     python validation/estimate_parts.py nsh 0.3 3e-4 0.0081 --no-area-correction
+    python validation/estimate_parts.py nsh 0.5 1e-3 0.05 --set constraints.area_relaxation_time=0.05
 """
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import sys
 from pathlib import Path
 
 import lipidflow
+from lipidflow.config import apply_overrides
 from lipidflow.timestepping import error
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -25,6 +27,7 @@ def main(argv=None) -> int:
     ap.add_argument("tol", type=float)
     ap.add_argument("t_end", type=float)
     ap.add_argument("--no-area-correction", action="store_true")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a config override, repeatable")
     args = ap.parse_args(argv)
     finish = error.LocalErrorEstimator.finish
 
@@ -39,6 +42,7 @@ def main(argv=None) -> int:
                        dt_max=0.05)
     if args.no_area_correction:
         cfg["solver"] = {"area_correction": False}
+    cfg = apply_overrides(cfg, args.set, "estimate_parts")
     lipidflow.build_simulation(lipidflow.parse_config(cfg)).run()
     return 0
 

@@ -400,16 +400,18 @@ def main(argv=None) -> int:
     ap.add_argument("part", choices=[*PARTS, "all"])
     ap.add_argument("--quick", action="store_true", help="fewer τ values / models (a smoke run)")
     ap.add_argument("--models", help="comma-separated subset (paper, adaptive): nsh, nsh_asym, be, lh")
-    ap.add_argument("--maxh", type=float, default=0.2, help="mesh size of parts adaptive and fixed (default 0.2)")
+    ap.add_argument("--maxh", type=float, help="mesh size of parts adaptive and fixed (default 0.2) and agreement "
+                                               "(default 0.3)")
     args = ap.parse_args(argv)
     for name in (PARTS if args.part == "all" else [args.part]):
         t0 = time.perf_counter()
         models = tuple(args.models.split(",")) if args.models else None
-        kw = {"maxh": args.maxh} if name in ("adaptive", "fixed", "adaptive_runs") else {}
+        own = {"adaptive": 0.2, "fixed": 0.2, "adaptive_runs": 0.2, "agreement": 0.3}   # parts with a mesh option
+        kw = {"maxh": args.maxh} if name in own and args.maxh is not None else {}
         text = PARTS[name](args.quick, *([models] if models else []), **kw) + \
             f"\n\n(wall time of this part: {time.perf_counter() - t0:.0f} s)\n"
         suffix = f"_{'_'.join(models)}" if models else ""
-        if name == "adaptive" and args.maxh != 0.2:
+        if name in ("adaptive", "agreement") and kw and kw["maxh"] != own[name]:
             suffix += f"_h{args.maxh:g}"
         if not args.quick and name in ("mode", "paper", "adaptive", "space", "motions", "defaults", "residual", "l2",
                                                     "startup", "reparametrize", "agreement"):

@@ -155,8 +155,11 @@ def paper_config(model: str, scheme: str, maxh: float, **time_keys) -> dict:
               "nsh_asym": {"name": "nsh", "kappa": 0.2, "H0": -1.77},
               "lh": {"name": "lh", "kappa": 0.2, "kappa_bar": 0.2, "H0": -1.77, "L": 0.1, "varpi": 1.0},
               "be": {"name": "be", "L": 0.1, "a": 0.0, "b": -27.0, "c": 13.5}}
-    return {"surface": {"shape": "sphere", "maxh": maxh, "perturbation": [{"l": 5, "m": 3, "amplitude": 0.5}]},
-            "model": models[model], "time": {"scheme": scheme, **time_keys}}
+    cfg = {"surface": {"shape": "sphere", "maxh": maxh, "perturbation": [{"l": 5, "m": 3, "amplitude": 0.5}]},
+           "model": models[model], "time": {"scheme": scheme, **time_keys}}
+    if time_keys.get("adaptive"):   # (c) was measured with the per-step area rule, not the adaptive default T_A = 0.02
+        cfg["constraints"] = {"area_relaxation_time": 0.0}
+    return cfg
 
 
 def paper_run(model: str, scheme: str, maxh: float, times=PAPER_TIMES, **time_keys):

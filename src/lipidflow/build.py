@@ -93,6 +93,19 @@ def available_inverse(name: str) -> str:
         return "umfpack"
 
 
+#: T_A of the area feedback of adaptive runs (docs/numerics.md §13): the per-step rule's (drift)/τ gives the error
+#: estimate a floor after a step-size cut (stalled accepts); at a fixed τ nothing is cut and the per-step rule stays
+ADAPTIVE_AREA_RELAXATION = 0.02
+
+
+def area_relaxation_time(cfg: RunConfig) -> float:
+    """``constraints.area_relaxation_time``, or its default: 0.02 for adaptive runs, 0 at a fixed τ."""
+    value = cfg.constraints.area_relaxation_time
+    if value is None:
+        return ADAPTIVE_AREA_RELAXATION if cfg.time.adaptive else 0.0
+    return value
+
+
 def build_stepper(cfg: RunConfig, model, surface) -> ALEStepper:
     """Build the time stepper of ``[time] scheme`` for ``model`` on ``surface``.
 
@@ -134,7 +147,7 @@ def build_stepper(cfg: RunConfig, model, surface) -> ALEStepper:
     return ALEStepper(model, surface, cfg.time.dt, area_correction=sv.area_correction, inverse=inverse,
                       field_iterations=sv.beta_iterations, solver=solver,
                       volume=build_volume_constraint(cfg, surface), scheme=cfg.time.scheme,
-                      motion=mc.motion, area_relaxation=cfg.constraints.area_relaxation_time,
+                      motion=mc.motion, area_relaxation=area_relaxation_time(cfg),
                       initial_passes=mc.initial_passes, reparametrize_dt=mc.reparametrize_dt,
                       tangential_relaxation=mc.tangential_relaxation)
 

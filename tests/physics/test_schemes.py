@@ -171,3 +171,47 @@ def test_tangential_relaxation_keeps_coarse_curved_elements_from_turning_over():
     assert relaxed["turned"] == 0.0 and relaxed["speed"] < 4.0, relaxed
     plain = _coarse_paper_run(0.0)
     assert plain["turned"] > 0.0 and plain["speed"] > 10.0, plain
+
+
+def _retried_estimates(area_relaxation):
+    """Local-error estimates of step 5 of the adaptive paper experiment at maxh 0.5, retried from the same state with
+    τ = 2e-3 and 5e-4 (what a rejection does); ``area_relaxation`` None: the adaptive default."""
+    cfg = {"surface": {"shape": "sphere", "maxh": 0.5, "perturbation": [{"l": 5, "m": 3, "amplitude": 0.5}]},
+           "model": {"name": "nsh", "kappa": 0.2}, "time": {"t_end": 1.0, "dt": 1e-3}}
+    if area_relaxation is not None:
+        cfg["constraints"] = {"area_relaxation_time": area_relaxation}
+    sim = lipidflow.build_simulation(lipidflow.parse_config(cfg))
+    for _ in range(4):
+        sim.step()
+    st = sim.stepper
+    snap = st.state_arrays()
+    out = []
+    for tau in (2e-3, 5e-4):
+        st.load_state(snap)
+        st.set_dt(tau)
+        st.step()
+        out.append(st.local_error)
+    return out
+
+
+def test_area_feedback_of_adaptive_runs_leaves_no_floor_in_the_estimate():
+    """docs/numerics.md §13: the per-step area rule (T_A = 0) turns the area drift δ of the last step into
+    Div_C V = δ/τ, so a retry with a smaller τ gets a larger V jump and its error estimate does not fall (measured:
+    1.28e-3 at τ = 2e-3, 2.02e-3 at 5e-4); the adaptive default (the PI loop, T_A = 0.02) has no 1/τ term
+    (measured: 7.9e-4 → 2.8e-4)."""
+    default = _retried_estimates(None)
+    assert default[1] < 0.5 * default[0], default
+    per_step = _retried_estimates(0.0)
+    assert per_step[1] > 0.8 * per_step[0], per_step
+
+
+def test_area_relaxation_default_is_the_loop_for_adaptive_runs_and_the_per_step_rule_at_fixed_tau():
+    from lipidflow.build import ADAPTIVE_AREA_RELAXATION, area_relaxation_time
+
+    def resolved(time, constraints=None):
+        return area_relaxation_time(lipidflow.parse_config({"time": time, **({"constraints": constraints}
+                                                                            if constraints else {})}))
+    assert resolved({"adaptive": True}) == ADAPTIVE_AREA_RELAXATION > 0
+    assert resolved({"adaptive": False}) == 0.0
+    assert resolved({"adaptive": True}, {"area_relaxation_time": 0.0}) == 0.0
+    assert resolved({"adaptive": False}, {"area_relaxation_time": 0.1}) == 0.1

@@ -237,8 +237,8 @@ class ConstraintsConfig(_Strict):
     """The time T over which the target moves linearly to ``reduced_volume``; then it is held."""
     volume_compliance: Annotated[float, Field(ge=0, le=1e-2)] = 1e-5
     """c in the regularisation ε = c·A₀R_A²/υ of the constraint (a tiny membrane permeability; needed at v = 1)."""
-    area_relaxation_time: Annotated[float, Field(ge=0, le=10)] = 0.0
-    """T_A of the area feedback: 0 (the default) restores A₀ in every step; T_A > 0 is a PI loop that returns the area to A₀ in time max(T_A, 2τ) (no 1/τ jumps after a step-size cut, but first order in τ; docs/numerics.md §13)."""
+    area_relaxation_time: Annotated[float, Field(ge=0, le=10)] | None = None
+    """T_A of the area feedback: 0 restores A₀ in every step; T_A > 0 is a PI loop that returns the area to A₀ in time max(T_A, 2τ) (no 1/τ jumps after a step-size cut, so no floor in the error estimate; docs/numerics.md §13). Unset: 0.02 with time.adaptive = true, 0 at a fixed τ."""
 
     @model_validator(mode="after")
     def _deflation_keys(self):

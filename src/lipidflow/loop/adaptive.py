@@ -57,7 +57,8 @@ class AdaptiveDt(Callback):
     (``stalled_accepts``): the estimate then has a part that does not shrink with τ, which more rejections
     cannot remove (measured: the per-step area rule, ``constraints.area_relaxation_time = 0``, puts a term ∝ area
     drift/τ into V, whose Milne estimate then tends to a constant as τ → 0; without this rule it drove τ to
-    dt_min; docs/numerics.md §15.3). With half the order, (τ_retry/τ)^{(k+1)/2}, the rule also fired on retries in
+    dt_min; docs/numerics.md §15.3). The adaptive default T_A = 0.02 has no such floor (§13): with it the rule did
+    not fire on the paper experiment at maxh 0.5 … 0.2, t ≤ 1; it stays for configs that set T_A = 0. With half the order, (τ_retry/τ)^{(k+1)/2}, the rule also fired on retries in
     the start-up whose estimate fell as τ^1.5 (2 accepts each at maxh 0.5 and 0.2 with the defaults, t ≤ 1).
     While the history is too short for an estimate (the first k steps) τ stays as given, apart from the
     shortening at t_end.

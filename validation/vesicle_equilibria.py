@@ -32,7 +32,9 @@ def config(kind: str, v: float, maxh: float, rho: float, t_end: float) -> dict:
     return {
         "surface": {"shape": "ellipsoid", "reduced_volume": v, "kind": kind, "maxh": maxh},
         "model": {"name": "nsh", "rho": rho, "kappa": KAPPA, "H0": 0.0},
-        "constraints": {"volume": "conserve"},
+        # the per-step area rule, as when validation/vesicle_equilibria.md was measured (the adaptive default since
+        # is the PI loop, T_A = 0.02: its area error is smaller, e on the same mesh moves by < 5e-5; docs/numerics.md §13)
+        "constraints": {"volume": "conserve", "area_relaxation_time": 0.0},
         "time": {"scheme": "bdf2", "adaptive": True, "tol": 1e-3, "dt": 1e-3, "dt_max": 0.5, "t_end": t_end},
         "output": {"vtk_every": 0, "plot": False},
     }

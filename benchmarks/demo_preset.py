@@ -6,7 +6,8 @@ crossing times t(17), t(11.5), t(10) of each model's U_H so that cost is compare
 
 The revision is checked out into a temporary folder (``git worktree``, removed afterwards) and run with this
 environment's Python and PYTHONPATH pointing at its ``src``. Prints per run: wall s, steps (accepted + rejected) per
-model and the crossing times; then the median wall time of each side and their ratio (work tree / revision).
+model and the crossing times; then the median wall time of each side, their ratio (work tree / revision) and the
+ratio of each interleaved pair (less sensitive to the drift).
 """
 from __future__ import annotations
 
@@ -72,8 +73,10 @@ def main(argv=None) -> int:
         subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)], check=False)
         shutil.rmtree(tmp, ignore_errors=True)
     med = {k: statistics.median(v) for k, v in walls.items()}
+    pairs = [t / r for t, r in zip(walls["tree"], walls["ref"])]
     print(f"median wall: work tree {med['tree']:.1f} s, {args.ref} {med['ref']:.1f} s, "
-          f"ratio {med['tree'] / med['ref']:.3f}")
+          f"ratio {med['tree'] / med['ref']:.3f}; per pair " + ", ".join(f"{x:.3f}" for x in pairs) +
+          f" (median {statistics.median(pairs):.3f})")
     return 0
 
 

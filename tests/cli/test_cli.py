@@ -294,6 +294,10 @@ def test_bad_mesh_files(tmp_path, what):
 
 
 def test_good_mesh_file_runs(tmp_path):
+    """A convex-hull triangulation of 200 points read from STL runs, with the area of its sphere. Its flat facets
+    make the first step an O(1) change (U_H 15.4 → 5.35 at τ = 0.01) with an area drift of 3.2e-3 under either area
+    rule; the default loop of adaptive runs (T_A = 0.02, docs/numerics.md §13) removes it over a few T_A (measured
+    −6.7e-4 at t = 0.05, −2.1e-4 at t = 0.1; the per-step rule: 1.5e-7 at t = 0.1)."""
     from scipy.spatial import ConvexHull
     import numpy as np
 
@@ -303,11 +307,11 @@ def test_good_mesh_file_runs(tmp_path):
     P = np.stack([np.sqrt(1 - z**2) * np.cos(2 * np.pi * i / g), np.sqrt(1 - z**2) * np.sin(2 * np.pi * i / g), z], 1)
     _write_mesh(tmp_path / "ball.stl", P, [("triangle", ConvexHull(P).simplices)])
     p = tmp_path / "c.toml"
-    p.write_text("[surface]\nshape = 'file'\npath = 'ball.stl'\n[time]\ndt = 1e-2\nt_end = 0.02\n[output]\nvtk_every = 0\n")
+    p.write_text("[surface]\nshape = 'file'\npath = 'ball.stl'\n[time]\ndt = 1e-2\nt_end = 0.1\n[output]\nvtk_every = 0\n")
     res = runner.invoke(app, ["run", str(p), "--out", str(tmp_path / "out")])
     assert res.exit_code == 0, res.stderr
     s = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert abs(s["area_drift"]) < 1e-3 and s["area"] == pytest.approx(4 * np.pi, rel=0.05)
+    assert abs(s["area_drift"]) < 5e-4 and s["area"] == pytest.approx(4 * np.pi, rel=0.05)
 
 
 def test_a_cadence_override_replaces_the_files_other_form(tmp_path):

@@ -121,8 +121,8 @@ def build_stepper(cfg: RunConfig, model, surface) -> ALEStepper:
     Returns
     -------
     ALEStepper
-        :class:`~lipidflow.timestepping.ale.ALEStepper` for ``"euler"``,
-        :class:`~lipidflow.timestepping.bdf2.BDF2Stepper` (a subclass) for ``"bdf2"``, with the step τ =
+        The one :class:`~lipidflow.timestepping.ale.ALEStepper`, with the scheme ``time.scheme`` and the motion
+        ``mesh.motion`` from their registries, the step τ =
         ``time.dt``, the linear solver of ``[solver]`` (``strategy``, ``inverse``, ``residual_tol``; for
         ``"reuse"`` also ``krylov_tol``, ``max_iterations``, ``refactor_cost``, ``reproducible``),
         ``area_correction``, ``beta_iterations`` and the volume constraint of ``[constraints]`` (None for

@@ -65,7 +65,7 @@ class AdaptiveDt(Callback):
 
     Examples
     --------
-    >>> stepper = BDF2Stepper(model, surface, dt=1e-3)
+    >>> stepper = ALEStepper(model, surface, dt=1e-3, scheme="bdf2", motion="area")
     >>> controller = AdaptiveDt(tol=1e-3, dt_min=1e-7, dt_max=0.1, order=stepper.order)
     >>> sim = Simulation(model, surface, stepper, t_end=1.0, controller=controller)
     """

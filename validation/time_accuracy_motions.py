@@ -237,21 +237,27 @@ def part_startup(quick: bool = False) -> str:
 
 def part_agreement(quick: bool = False, maxh: float = 0.3) -> str:
     """(l) Euler's τ → 0 limit with the area motion from two more halvings (its observed order at the τ of (e) is
-    ≈ 0.5, too low for a reliable three-point limit), against BDF2's of table (e); NSH, maxh 0.3 (or ``maxh``)."""
-    taus = (0.005, 0.0025, 0.00125, 0.000625, 0.0003125)
-    out = [f"## (l) Euler + area, NSH, maxh {maxh:g}: the τ → 0 limit from smaller τ, against BDF2 + area", "",
-           "| τ | steps | wall s | t(17) | t(11.5) | t(10) |", "|---|---|---|---|---|---|"]
-    tcs = []
-    for tau in taus:
-        h, wall, steps, _, _ = fixed("nsh", maxh, "euler", "area", tau)
-        tcs.append(answer(h)[0])
-        out.append(f"| {tau:g} | {steps} | {wall:.0f} | " + " | ".join(f"{x:.4f}" for x in tcs[-1]) + " |")
-        print(out[-1], flush=True)
-    lim, p = limit(tcs)
-    bdf2, _ = limit([answer(fixed("nsh", maxh, "bdf2", "area", tau)[0])[0] for tau in TAUS["bdf2"]])
-    out += [f"| **limit** (last three, p {p:.2f}) | | | " + " | ".join(f"**{x:.4f}**" for x in lim) + " |",
-            "| BDF2 + area limit (table (e)) | | | " + " | ".join(f"{x:.4f}" for x in bdf2) + " |", "",
-            f"Largest relative difference of the two limits: {np.max(np.abs(lim - bdf2) / bdf2):.2%}."]
+    ≈ 0.5, too low for a reliable three-point limit), against BDF2's from the τ of table (e) and one more halving
+    (at maxh 0.2 the three τ of (e) give p 0.5); NSH, maxh 0.3 (or ``maxh``)."""
+    head = ["| τ | steps | wall s | t(17) | t(11.5) | t(10) |", "|---|---|---|---|---|---|"]
+    out = [f"## (l) Euler + area, NSH, maxh {maxh:g}: the τ → 0 limit from smaller τ, against BDF2 + area", "", *head]
+
+    def table(scheme, taus):
+        tcs = []
+        for tau in taus:
+            h, wall, steps, _, _ = fixed("nsh", maxh, scheme, "area", tau)
+            tcs.append(answer(h)[0])
+            out.append(f"| {tau:g} | {steps} | {wall:.0f} | " + " | ".join(f"{x:.4f}" for x in tcs[-1]) + " |")
+            print(out[-1], flush=True)
+        lim, p = limit(tcs)
+        out.append(f"| **limit** (last three, p {p:.2f}) | | | " + " | ".join(f"**{x:.4f}**" for x in lim) + " |")
+        return lim
+
+    euler = table("euler", (0.005, 0.0025, 0.00125, 0.000625, 0.0003125))
+    out += ["", "BDF2 + area (graded start) at the τ of table (e) and one more halving; its limit from the last three:",
+            "", *head]
+    bdf2 = table("bdf2", TAUS["bdf2"] + (TAUS["bdf2"][-1] / 2,))
+    out += ["", f"Largest relative difference of the two limits: {np.max(np.abs(euler - bdf2) / bdf2):.2%}."]
     return "\n".join(out)
 
 

@@ -24,20 +24,18 @@ from pathlib import Path
 
 import numpy as np
 
+from lipidflow.paper import crossing_time
+
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ("be", "lh", "nsh_sym", "nsh_asym")
 LEVELS = (17.0, 11.5, 10.0)
 
 
 def crossings(csv: Path) -> list[float]:
-    """First times U_H falls below 17, 11.5, 10 (linear interpolation between the rows of energy.csv)."""
+    """First times U_H falls to 17, 11.5, 10 (:func:`lipidflow.paper.crossing_time` on the rows of energy.csv)."""
     data = np.genfromtxt(csv, delimiter=",", names=True)
-    t, u = data["t"], data["U_H"]
-    out = []
-    for level in LEVELS:
-        i = int(np.argmax(u < level))
-        out.append(float(t[i - 1] + (u[i - 1] - level) / (u[i - 1] - u[i]) * (t[i] - t[i - 1])) if i else float("nan"))
-    return out
+    out = [crossing_time(data["t"], data["U_H"], level) for level in LEVELS]
+    return [float("nan") if x is None else x for x in out]
 
 
 def run_once(src: Path, out: Path) -> dict:

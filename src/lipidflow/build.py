@@ -17,6 +17,7 @@ from .io.rundir import RunDir
 from .io.writers import (CheckpointWriter, EnergyWriter, PlotWriter, Progress, SummaryWriter, TimingsWriter,
                          VTKWriter)
 from .loop import AdaptiveDt, GradedStart, HalveDt, IterationInterval, Simulation, TimeInterval
+from .loop.remeshing import Remesher
 from .models import get_model
 from .timestepping.ale import ALEStepper
 from .timestepping.constraints import VolumeConstraint
@@ -170,6 +171,25 @@ def build_volume_constraint(cfg: RunConfig, surface) -> VolumeConstraint | None:
     return VolumeConstraint(cc.reduced_volume, cc.deflation_time or 0.0, cc.volume_compliance)
 
 
+def build_remesher(cfg: RunConfig, log=None) -> Remesher | None:
+    """The :class:`~lipidflow.loop.remeshing.Remesher` of ``[remesh]`` (None unless ``enabled``)."""
+    rc = cfg.remesh
+    if not rc.enabled:
+        return None
+    maxh, minh = rc.sizes(cfg.surface.maxh)
+    return Remesher(maxh=maxh, minh=minh, every=rc.every, min_angle_deg=rc.min_angle_deg,
+                    max_size_ratio=rc.max_size_ratio, max_curvature_resolution=rc.max_curvature_resolution,
+                    curvature_resolution=rc.curvature_resolution, history=rc.history, log=log)
+
+
+def checkpoint_surface(arrays: dict) -> surfaces.Surface:
+    """The remeshed surface of a checkpoint (its reference mesh; the displacement is loaded with the state)."""
+    from .geometry.remesh import reference_surface
+
+    orientation = float(arrays["mesh_orientation"][0]) if "mesh_orientation" in arrays else 1.0
+    return reference_surface(arrays["mesh_points"], arrays["mesh_triangles"], orientation)
+
+
 def initial_values(cfg: RunConfig, model, surface) -> dict:
     """The keyword arguments of ``Simulation.initialize``: V⁰ of ``[initial]`` and the initial value (a number or a
     CoefficientFunction on ``surface``) of each field of ``model`` that ``[initial]`` gives by name; the others
@@ -279,7 +299,7 @@ def build_simulation(cfg: RunConfig, out: Path | str | None = None, *, resume: b
     """
     rundir = RunDir(out) if out is not None else None
     ckpt = _resume_checkpoint(cfg, rundir) if resume else None
-    surface = build_surface(cfg)
+    surface = build_surface(cfg) if ckpt is None or "mesh_points" not in ckpt[0] else checkpoint_surface(ckpt[0])
     model = build_model(cfg)
     stepper = build_stepper(cfg, model, surface)
     tc, oc = cfg.time, cfg.output
@@ -292,7 +312,8 @@ def build_simulation(cfg: RunConfig, out: Path | str | None = None, *, resume: b
                              controller=tc.controller)
                   if tc.adaptive else GradedStart(tc.dt, levels) if levels > 0 else None)
     sim = Simulation(model, surface, stepper, t_end=tc.t_end, max_steps=tc.max_steps,
-                     min_angle_deg=cfg.solver.min_angle_deg, failure_policy=policy, controller=controller)
+                     min_angle_deg=cfg.solver.min_angle_deg, failure_policy=policy, controller=controller,
+                     remesher=build_remesher(cfg, rundir.log if rundir else None))
     if rundir is not None:
         sim.add_callback(EnergyWriter(rundir / "energy.csv"), _schedule(oc, "csv"), final=True)
         sim.add_callback(TimingsWriter(rundir / "timings.csv"))

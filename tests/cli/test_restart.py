@@ -51,12 +51,14 @@ FIXED = {name: f'scheme = "{name}"\nadaptive = false' for name in scheme_names()
 
 
 REPARAMETRIZED = "tol = 1e-4\n[mesh]\nreparametrize_dt = 0.02"   # the defaults; passes carry the estimator's levels
+REMESHED = "tol = 1e-4\n[remesh]\nenabled = true\nevery = 3"   # the defaults; the checkpoint holds the new mesh
 
 
 @pytest.mark.parametrize("model,time_extra", [("nsh", FIXED["euler"]), ("lh", FIXED["euler"]), ("lh", FIXED["bdf2"]),
-                                              ("lh", ADAPTIVE_BDF2), ("nsh", ""), ("nsh", REPARAMETRIZED)],
+                                              ("lh", ADAPTIVE_BDF2), ("nsh", ""), ("nsh", REPARAMETRIZED),
+                                              ("lh", REMESHED)],
                          ids=["nsh-euler", "lh-euler", "lh-bdf2", "lh-bdf2-adaptive", "nsh-defaults",
-                              "nsh-reparametrized"])
+                              "nsh-reparametrized", "lh-remeshed"])
 def test_interrupted_and_resumed_run_is_bitwise_identical(tmp_path, model, time_extra):
     """Also for the multistep scheme with step-size control: its history (V^{n−1}, w, β^{n−1}, the estimator's
     levels and step sizes) and the controller's state are in the checkpoint."""

@@ -16,7 +16,7 @@ from .model_tables import (InitialSection, ModelSection, check_initial_values, i
                            model_config_class)
 
 __all__ = ["ConfigError", "RunConfig", "SurfaceConfig", "TimeConfig", "MeshConfig", "OutputConfig", "SolverConfig",
-           "ConstraintsConfig", "MetaConfig"]
+           "ConstraintsConfig", "RemeshConfig", "MetaConfig"]
 
 
 Positive = Annotated[float, Field(gt=0)]
@@ -250,6 +250,46 @@ class ConstraintsConfig(_Strict):
         return self
 
 
+class RemeshConfig(_Strict):
+    """``[remesh]``: a new mesh of the current surface, with every field carried over, when the mesh monitor crosses
+    a threshold or every ``every`` steps (docs/remeshing.md). The new mesh has the local size
+    h = curvature_resolution/|k|_max within [minh, maxh] (|k|_max the largest principal curvature)."""
+
+    enabled: bool = False
+    """Remesh at all (off: the run is exactly the run without this table)."""
+    every: Annotated[int, Field(ge=0)] = 0
+    """Force a remesh every N accepted steps (0: only when a threshold is crossed)."""
+    maxh: Annotated[float, Field(gt=0, le=10)] | None = None
+    """Largest element size of the new mesh (unset: ``surface.maxh``)."""
+    minh: Annotated[float, Field(gt=0, le=10)] | None = None
+    """Smallest element size of the new mesh (unset: maxh/4)."""
+    curvature_resolution: Annotated[float, Field(ge=0, le=2)] = 0.3
+    """h·|k|_max the new mesh aims at (0: the size maxh everywhere)."""
+    max_curvature_resolution: Annotated[float, Field(gt=0, le=10)] = 0.6
+    """Remesh when an element larger than 1.5 minh has h·|k|_max above this."""
+    min_angle_deg: Annotated[float, Field(ge=0, lt=30)] = 25.0
+    """Remesh when the smallest element angle falls below this (degrees; netgen's meshes have ≥ 30°)."""
+    max_size_ratio: Annotated[float, Field(gt=1)] = 12.0
+    """Remesh when the largest over the smallest element size exceeds this (at least 2·maxh/minh)."""
+    history: Literal["transfer", "restart"] = "transfer"
+    """What the time scheme keeps: "transfer" carries its history levels to the new mesh, "restart" starts BDF2 again from BDF1."""
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.maxh is not None and self.minh is not None and self.minh > self.maxh:
+            raise ValueError(f"minh = {self.minh:g} must be <= maxh = {self.maxh:g}")
+        if self.curvature_resolution and self.max_curvature_resolution <= self.curvature_resolution:
+            raise ValueError(f"max_curvature_resolution = {self.max_curvature_resolution:g} must exceed "
+                             f"curvature_resolution = {self.curvature_resolution:g} (the new mesh would trigger "
+                             "the next remesh at once)")
+        return self
+
+    def sizes(self, surface_maxh: float) -> tuple[float, float]:
+        """(maxh, minh) with their defaults."""
+        maxh = self.maxh if self.maxh is not None else surface_maxh
+        return maxh, self.minh if self.minh is not None else maxh / 4
+
+
 class MetaConfig(_Strict):
     """``[meta]``: written into the resolved config; ignored on input."""
 
@@ -269,6 +309,7 @@ class RunConfig(_Strict):
     output: OutputConfig = OutputConfig()
     solver: SolverConfig = SolverConfig()
     constraints: ConstraintsConfig = ConstraintsConfig()
+    remesh: RemeshConfig = RemeshConfig()
     meta: MetaConfig = MetaConfig()
 
     @model_validator(mode="after")
@@ -277,6 +318,17 @@ class RunConfig(_Strict):
             raise ValueError(f"initial: must be the [initial] of model '{self.model.name}' "
                              "(lipidflow.config.initial_config_class)")
         check_initial_values(self.model, self.initial)
+        return self
+
+    @model_validator(mode="after")
+    def _remesh_sizes(self):
+        rc = self.remesh
+        maxh, minh = rc.sizes(self.surface.maxh)
+        if minh > maxh:
+            raise ValueError(f"remesh.minh = {minh:g} must be <= remesh.maxh = {maxh:g}")
+        if rc.max_size_ratio < 2 * maxh / minh:
+            raise ValueError(f"remesh.max_size_ratio = {rc.max_size_ratio:g} must be >= 2·maxh/minh = "
+                             f"{2 * maxh / minh:g} (a new mesh may span maxh/minh)")
         return self
 
     @model_validator(mode="after")

@@ -32,6 +32,11 @@ class EnergyLedger:
         dE = alphas[0] * E + sum(a * e for a, e in zip(alphas[1:], levels))
         return dE / dt + dissipation - power
 
+    def shift(self, jump: float) -> None:
+        """Every level moves by ``jump`` (a remesh's energy jump: the law holds between remeshes)."""
+        self.E_prev += jump
+        self.older = [e + jump for e in self.older]
+
     def accept(self, E: float) -> None:
         self.max_increase = max(self.max_increase, E - self.E_prev)
         self.older = [self.E_prev, *self.older][:2]
@@ -42,20 +47,22 @@ class EnergyRecord:
     """Columns and values of one energy.csv row: step, t, τ, the diagnostics of
     :func:`~lipidflow.diagnostics.energies.evaluate`, the energy residual and the area drift A/A₀ − 1."""
 
-    def __init__(self, model: Model, surface: Surface, state: State):
+    def __init__(self, model: Model, surface: Surface, state: State, extra_columns=()):
         self.model, self.surface, self.state = model, surface, state
         # the Lo/Ld level of the domain columns of the field that declares them: fixed by the parameters and the
         # initial area (docs/lold.md §5)
         self.domain_levels = {f.name: domain_threshold(f, surface.area()) for f in model.fields()
                               if f.domains is not None}
         self.columns = ["step", "t", "dt", *diagnostic_columns(model, surface, state, self.domain_levels),
-                        "energy_residual", "area_drift"]
+                        "energy_residual", "area_drift", *extra_columns]
 
     def evaluate(self) -> dict:
         return evaluate(self.model, self.surface, self.state, self.domain_levels)
 
-    def row(self, step: int, t: float, dt: float, diag: dict, residual: float, area_drift: float) -> dict:
-        row = {"step": step, "t": t, "dt": dt, **diag, "energy_residual": residual, "area_drift": area_drift}
+    def row(self, step: int, t: float, dt: float, diag: dict, residual: float, area_drift: float,
+            extra: dict | None = None) -> dict:
+        row = {"step": step, "t": t, "dt": dt, **diag, "energy_residual": residual, "area_drift": area_drift,
+               **(extra or {})}
         self.check(row)
         return row
 

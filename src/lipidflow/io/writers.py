@@ -72,6 +72,11 @@ class VTKWriter(Writer):
     def __call__(self, sim) -> None:
         self.series.write(sim.clock.t, sim.clock.step)
 
+    def on_remesh(self, sim) -> None:   # the series goes on with the new mesh's frames
+        if hasattr(self, "series"):
+            self.series.mesh, self.series.fields = sim.surface.mesh, sim.state.output_fields()
+            self.series._topology = None
+
     def checkpoint_meta(self) -> dict:
         return {"vtk_frames": self.series.frames if hasattr(self, "series") else self.frames}
 

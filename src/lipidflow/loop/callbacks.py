@@ -48,6 +48,10 @@ class Callback:
     >>> cb = sim.add_callback(MinUH())        # every step
     """
 
+    def on_remesh(self, sim) -> None:
+        """Called after a remesh replaced the simulation's stepper (``sim.surface`` and ``sim.state`` are new)."""
+        pass
+
     def start(self, sim) -> None:
         """Called when :meth:`~lipidflow.loop.simulation.Simulation.run` starts (or resumes), before the first step.
 

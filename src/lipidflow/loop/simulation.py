@@ -71,6 +71,10 @@ class Simulation:
     controller : optional
         A step-size controller, e.g. :class:`~lipidflow.loop.adaptive.AdaptiveDt`: its ``judge(sim, snapshot)``
         accepts or rejects each step by its local error. It switches the stepper's error estimate on.
+    remesher : optional
+        A :class:`~lipidflow.loop.remeshing.Remesher`: after every accepted step it reads the mesh monitor and,
+        when it says so, replaces the stepper by one on a new mesh (:meth:`replace_stepper`); energy.csv then has
+        the monitor's columns and ``remeshed``.
 
     Attributes
     ----------
@@ -99,8 +103,9 @@ class Simulation:
 
     def __init__(self, model, surface, stepper: ALEStepper, *, t_end: float, max_steps: int | None = None,
                  min_angle_deg: float = 1.0, checks: list[Callable] | None = None, failure_policy=None,
-                 controller=None):
+                 controller=None, remesher=None):
         self.model, self.surface, self.stepper = model, surface, stepper
+        self.remesher = remesher
         self.state = stepper.state
         self.t_end, self.max_steps = float(t_end), max_steps
         self.checks = default_checks(min_angle_deg) if checks is None else list(checks)
@@ -108,7 +113,9 @@ class Simulation:
         self.controller = controller   # AdaptiveDt: accepts or rejects each step by its local error
         if controller is not None and stepper.estimator is None and getattr(controller, "needs_estimate", True):
             stepper.enable_error_estimate()
-        self.record = EnergyRecord(model, surface, self.state)
+        from .remeshing import MONITOR_COLUMNS
+
+        self.record = EnergyRecord(model, surface, self.state, MONITOR_COLUMNS if remesher is not None else ())
         self.ledger = EnergyLedger()
         self.entries: list[_Entry] = []
         self.diagnostics: dict = {}
@@ -171,7 +178,7 @@ class Simulation:
         if hasattr(self.controller, "initial_dt"):      # a graded start (loop/startup.py)
             self.stepper.set_dt(self.controller.initial_dt())
         self._evaluate()
-        self.row = self.record.row(0, 0.0, self.stepper.dt, self.diagnostics, 0.0, 0.0)
+        self.row = self.record.row(0, 0.0, self.stepper.dt, self.diagnostics, 0.0, 0.0, self._monitor(False))
         self.ledger = EnergyLedger(self.diagnostics["E_total"])
 
     def restore(self, arrays: dict, meta: dict) -> None:
@@ -195,10 +202,12 @@ class Simulation:
         self.resumed_from = self.clock.step
         for e in self.entries:
             e.callback.restore(meta)
-        for part in (self.failure_policy, self.controller):
+        for part in (self.failure_policy, self.controller, self.remesher):
             if part is not None:
                 part.restore(meta)
         self._evaluate()
+        if self.remesher is not None:
+            self.remesher.last = {}
 
     def checkpoint_meta(self) -> dict:
         """What a resumption needs besides the state arrays: clock, energy ledger, wall time, the callbacks'.
@@ -212,7 +221,7 @@ class Simulation:
         meta = {"step": self.clock.step, "t": self.clock.t, "E_prev": self.ledger.E_prev,
                 "E_prev_levels": list(self.ledger.older), "max_increase": self.ledger.max_increase,
                 "wall_time_s": self.wall_time()}
-        for part in (*(e.callback for e in self.entries), self.failure_policy, self.controller):
+        for part in (*(e.callback for e in self.entries), self.failure_policy, self.controller, self.remesher):
             if part is not None:
                 meta.update(part.checkpoint_meta())
         return meta
@@ -240,6 +249,23 @@ class Simulation:
         ``"<reason> at step n, t=…; resume with --resume"``; the checkpoint writer, if registered, writes on exit).
         A run that is done after the current step finishes normally; :meth:`step` does not look at the request."""
         self._stop = reason
+
+    def _monitor(self, remeshed: bool) -> dict:
+        """The remesher's energy.csv columns ({} without one)."""
+        if self.remesher is None:
+            return {}
+        if not self.remesher.last:    # at the start or after a restore: the monitor of this state
+            self.remesher.last = self.remesher.monitor_of(self)
+        return self.remesher.columns(remeshed)
+
+    def replace_stepper(self, stepper: ALEStepper) -> None:
+        """Go on with ``stepper`` (on a new mesh, its state carried over): the surface, state and energy record
+        follow it, the diagnostics are re-evaluated and every callback's ``on_remesh(sim)`` hook is called."""
+        self.stepper, self.state, self.surface = stepper, stepper.state, stepper.surface
+        self.record.surface, self.record.state = stepper.surface, stepper.state
+        self._evaluate()
+        for e in self.entries:
+            e.callback.on_remesh(self)
 
     def _evaluate(self) -> float:
         t0 = time.perf_counter()
@@ -294,7 +320,17 @@ class Simulation:
         dt = self.stepper.dt_previous
         resid = self.ledger.residual(d["E_total"], dt, d["dissipation"], d["pressure_power"], self.stepper.alphas)
         self.ledger.accept(d["E_total"])
-        self.row = self.record.row(c.step, c.t, dt, d, resid, d["area"] / self.state.A0 - 1.0)
+        remeshed = False
+        if self.remesher is not None:
+            reason = self.remesher.reason(self)
+            if reason:
+                E_before = d["E_total"]
+                self.remesher.apply(self, reason)
+                d = self.diagnostics
+                self.ledger.shift(d["E_total"] - E_before)    # the energy law holds between remeshes
+                remeshed = True
+        self.row = self.record.row(c.step, c.t, dt, d, resid, d["area"] / self.state.A0 - 1.0,
+                                   self._monitor(remeshed))
         self.timings = {"step": c.step, "t_assembly": tim.assembly, "t_analysis": tim.analysis,
                         "t_factorization": tim.factorization, "t_solve": tim.solve, "t_substeps": tim.substeps,
                         "t_step": tim.total, "t_diagnostics": t_diag, "krylov_iterations": tim.iterations,
@@ -381,7 +417,7 @@ class Simulation:
         solver = getattr(self.stepper, "linear_solver", None)
         if solver is not None:   # counts of this process (a resumed run: since its start, plus the checkpoint's)
             out["linear_solver"] = {"strategy": solver.strategy, **solver.summary()}
-        for part in (self.failure_policy, self.controller, *(e.callback for e in self.entries)):
+        for part in (self.failure_policy, self.controller, self.remesher, *(e.callback for e in self.entries)):
             if part is not None:
                 out.update(part.summary_items())
         if self.message:

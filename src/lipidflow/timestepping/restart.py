@@ -11,6 +11,11 @@ def stepper_arrays(stepper) -> dict:
     """Everything a restart of ``stepper`` (an ALEStepper) needs."""
     st = stepper.state
     out = st.arrays()
+    meta = stepper.surface.meta
+    if "reference_points" in meta:    # a remeshed surface: its reference mesh is part of the state
+        out["mesh_points"] = np.asarray(meta["reference_points"], dtype=float)
+        out["mesh_triangles"] = np.asarray(meta["reference_triangles"], dtype=np.int64)
+        out["mesh_orientation"] = np.array([stepper.surface.orientation])
     out["w"] = np.array(stepper.w.vec.FV().NumPy())
     out["scalars"] = np.array([st.A0, stepper.tau.Get(), stepper.tau_prev.Get(), float(stepper.clock.step),
                                float(st.dissipation)])

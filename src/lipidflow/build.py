@@ -17,6 +17,7 @@ from .io.rundir import RunDir
 from .io.writers import (CheckpointWriter, EnergyWriter, PlotWriter, Progress, SummaryWriter, TimingsWriter,
                          VTKWriter)
 from .loop import AdaptiveDt, GradedStart, HalveDt, IterationInterval, Simulation, TimeInterval
+from .loop.contact import ContactCheck
 from .loop.remeshing import Remesher
 from .models import get_model
 from .timestepping.ale import ALEStepper
@@ -313,7 +314,8 @@ def build_simulation(cfg: RunConfig, out: Path | str | None = None, *, resume: b
                   if tc.adaptive else GradedStart(tc.dt, levels) if levels > 0 else None)
     sim = Simulation(model, surface, stepper, t_end=tc.t_end, max_steps=tc.max_steps,
                      min_angle_deg=cfg.solver.min_angle_deg, failure_policy=policy, controller=controller,
-                     remesher=build_remesher(cfg, rundir.log if rundir else None))
+                     remesher=build_remesher(cfg, rundir.log if rundir else None),
+                     contact=ContactCheck(cfg.contact.fraction) if cfg.contact.check else None)
     if rundir is not None:
         sim.add_callback(EnergyWriter(rundir / "energy.csv"), _schedule(oc, "csv"), final=True)
         sim.add_callback(TimingsWriter(rundir / "timings.csv"))

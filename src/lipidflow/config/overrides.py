@@ -42,7 +42,8 @@ def apply_overrides(data: dict, overrides: dict | list[str] | tuple, source: str
     ------
     ConfigError
         If a string has no ``=``; a key is not ``table.key`` with a known table (``surface``, ``model``,
-        ``initial``, ``time``, ``output``, ``solver``, ``constraints``, ``remesh``) and one of its keys (for ``model``: a key
+        ``initial``, ``time``, ``output``, ``solver``, ``constraints``, ``remesh``,
+        ``contact``) and one of its keys (for ``model``: a key
         of the named model; for ``initial``: velocity, angular_velocity or a field of the named model); or the
         key's table in ``data`` is not a table.
 
@@ -75,7 +76,7 @@ def apply_overrides(data: dict, overrides: dict | list[str] | tuple, source: str
             if parts[0] == "initial" and len(parts) == 2 and _initial_class(data) is not None:
                 raise ConfigError(f"{label} '{key}': {unknown_initial_key(_model_name(data), parts[1])}")
             raise ConfigError(f"{label} '{key}': unknown key (tables: surface, model, initial, time, output, solver, "
-                              "constraints, remesh)")
+                              "constraints, remesh, contact)")
         node = data
         for p in parts[:-1]:
             node = node.setdefault(p, {})

@@ -16,7 +16,7 @@ from .model_tables import (InitialSection, ModelSection, check_initial_values, i
                            model_config_class)
 
 __all__ = ["ConfigError", "RunConfig", "SurfaceConfig", "TimeConfig", "MeshConfig", "OutputConfig", "SolverConfig",
-           "ConstraintsConfig", "RemeshConfig", "MetaConfig"]
+           "ConstraintsConfig", "RemeshConfig", "ContactConfig", "MetaConfig"]
 
 
 Positive = Annotated[float, Field(gt=0)]
@@ -290,6 +290,18 @@ class RemeshConfig(_Strict):
         return maxh, self.minh if self.minh is not None else maxh / 4
 
 
+class ContactConfig(_Strict):
+    """``[contact]``: self-contact of the membrane (docs/remeshing.md). After every step the smallest distance
+    between two sheets (non-neighbouring parts with opposing normals) is written to energy.csv
+    (``min_sheet_distance``); below ``fraction``·h the run stops with a one-line message (exit code 3): the models
+    have no repulsion, so the sheets would pass through each other."""
+
+    check: bool = True
+    """Measure the sheet distance every step and stop at contact."""
+    fraction: Annotated[float, Field(gt=0, le=2)] = 0.5
+    """Contact: two sheets closer than this times h (the median longest element edge)."""
+
+
 class MetaConfig(_Strict):
     """``[meta]``: written into the resolved config; ignored on input."""
 
@@ -310,6 +322,7 @@ class RunConfig(_Strict):
     solver: SolverConfig = SolverConfig()
     constraints: ConstraintsConfig = ConstraintsConfig()
     remesh: RemeshConfig = RemeshConfig()
+    contact: ContactConfig = ContactConfig()
     meta: MetaConfig = MetaConfig()
 
     @model_validator(mode="after")

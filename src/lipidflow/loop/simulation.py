@@ -75,6 +75,10 @@ class Simulation:
         A :class:`~lipidflow.loop.remeshing.Remesher`: after every accepted step it reads the mesh monitor and,
         when it says so, replaces the stepper by one on a new mesh (:meth:`replace_stepper`); energy.csv then has
         the monitor's columns and ``remeshed``.
+    contact : optional
+        A :class:`~lipidflow.loop.contact.ContactCheck`: after every accepted step (and remesh) the sheet distance
+        goes to energy.csv (``min_sheet_distance``); on contact the step's row and callbacks are written, then
+        :class:`RunFailed` is raised.
 
     Attributes
     ----------
@@ -103,9 +107,9 @@ class Simulation:
 
     def __init__(self, model, surface, stepper: ALEStepper, *, t_end: float, max_steps: int | None = None,
                  min_angle_deg: float = 1.0, checks: list[Callable] | None = None, failure_policy=None,
-                 controller=None, remesher=None):
+                 controller=None, remesher=None, contact=None):
         self.model, self.surface, self.stepper = model, surface, stepper
-        self.remesher = remesher
+        self.remesher, self.contact = remesher, contact
         self.state = stepper.state
         self.t_end, self.max_steps = float(t_end), max_steps
         self.checks = default_checks(min_angle_deg) if checks is None else list(checks)
@@ -113,9 +117,11 @@ class Simulation:
         self.controller = controller   # AdaptiveDt: accepts or rejects each step by its local error
         if controller is not None and stepper.estimator is None and getattr(controller, "needs_estimate", True):
             stepper.enable_error_estimate()
+        from .contact import CONTACT_COLUMNS
         from .remeshing import MONITOR_COLUMNS
 
-        self.record = EnergyRecord(model, surface, self.state, MONITOR_COLUMNS if remesher is not None else ())
+        self.record = EnergyRecord(model, surface, self.state, (*(MONITOR_COLUMNS if remesher is not None else ()),
+                                                                *(CONTACT_COLUMNS if contact is not None else ())))
         self.ledger = EnergyLedger()
         self.entries: list[_Entry] = []
         self.diagnostics: dict = {}
@@ -125,6 +131,7 @@ class Simulation:
         self.message = ""
         self.resumed_from: int | None = None
         self._stop: str | None = None
+        self._contact_stop: str | None = None
         self._wall_offset, self._t0_wall = 0.0, time.perf_counter()
 
     @property
@@ -251,12 +258,16 @@ class Simulation:
         self._stop = reason
 
     def _monitor(self, remeshed: bool) -> dict:
-        """The remesher's energy.csv columns ({} without one)."""
-        if self.remesher is None:
-            return {}
-        if not self.remesher.last:    # at the start or after a restore: the monitor of this state
-            self.remesher.last = self.remesher.monitor_of(self)
-        return self.remesher.columns(remeshed)
+        """The remesher's and the contact check's energy.csv columns ({} without them)."""
+        out = {}
+        if self.remesher is not None:
+            if not self.remesher.last:    # at the start or after a restore: the monitor of this state
+                self.remesher.last = self.remesher.monitor_of(self)
+            out.update(self.remesher.columns(remeshed))
+        if self.contact is not None:
+            self._contact_stop = self.contact.measure(self)
+            out.update(self.contact.columns())
+        return out
 
     def replace_stepper(self, stepper: ALEStepper) -> None:
         """Go on with ``stepper`` (on a new mesh, its state carried over): the surface, state and energy record
@@ -339,6 +350,8 @@ class Simulation:
             if e.schedule(self):
                 e.callback(self)
                 e.last_step = c.step
+        if self._contact_stop:
+            raise RunFailed(self._contact_stop)
 
     def run(self) -> str:
         """Step until done.

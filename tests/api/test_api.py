@@ -79,12 +79,14 @@ def test_step_level_control_and_schedules(case):
 
 def test_simulation_built_by_hand_equals_the_config_built_one(case):
     from lipidflow.geometry.surfaces import Perturbation, sphere
+    from lipidflow.loop.contact import ContactCheck
     from lipidflow.models import NSHParams, SurfaceNavierStokesHelfrich
     from lipidflow.timestepping.ale import ALEStepper
 
     model = SurfaceNavierStokesHelfrich(NSHParams())
     surface = sphere(1.0, 0.45, [Perturbation(3, 2, 0.2)])
-    sim = Simulation(model, surface, ALEStepper(model, surface, 1e-2), t_end=0.05)
+    # the config's [contact] check (on by default) is the loop's contact part
+    sim = Simulation(model, surface, ALEStepper(model, surface, 1e-2), t_end=0.05, contact=ContactCheck())
     sim.initialize()
     assert sim.run() == "finished" and sim.clock.step == 5
     ref = lipidflow.build_simulation(lipidflow.load_config(case))
@@ -109,7 +111,7 @@ def test_a_callback_can_stop_the_run_and_it_resumes_bitwise(case, tmp_path):
 
 
 def test_a_row_with_a_missing_or_extra_key_is_an_error(case, tmp_path):
-    sim = lipidflow.build_simulation(lipidflow.load_config(case))
+    sim = lipidflow.build_simulation(lipidflow.load_config(case, {"contact.check": False}))   # the core columns
     d = dict(sim.diagnostics)
     d.pop("U_H")
     with pytest.raises(RowMismatch, match="missing \\['U_H'\\]"):

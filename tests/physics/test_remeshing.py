@@ -60,13 +60,13 @@ def test_forced_remesh_keeps_the_l2_decay_rate():
     without. Measured +0.97 % at maxh 0.45, where meshes of the same nominal size differ by about 1 % in σ (a run
     remeshed once at t = 0 against remeshes every 10 / every 5 steps: −0.3 % / +1.3 %); +0.52 % at maxh 0.3 and
     +0.21 % at 0.2, where the space error between the two maxh is 0.6 % (validation/remeshing.md (a)). A wrong
-    transfer (V, the history, H) moves σ by far more. The area is restored: it stays within 1e-6 of A₀ (the per-step
-    area rule's drift)."""
+    transfer (V, the history, H) moves σ by far more. The area is restored exactly at each remesh and stays within
+    5e-6 of A₀ (the per-step area rule's drift: ≤ 4e-9 on a mesh, up to 1.7e-6 in the first steps on a new one)."""
     s0, _, _ = _mode(0.45, None)
     s1, rec, sim = _mode(0.45, {**NEVER, "every": 10})
     assert sim.remesher.count == 10
     assert abs(s1 / s0 - 1) < 0.02, (s0, s1)
-    assert np.max(np.abs(rec[:, 3] / sim.state.A0 - 1)) < 1e-6
+    assert np.max(np.abs(rec[:, 3] / sim.state.A0 - 1)) < 5e-6
     for e in sim.remesher.events:    # near a sphere only one of area and volume can be restored: the area
         assert e["restored"] == "area" and abs(e["area_error"]) < 1e-12
 

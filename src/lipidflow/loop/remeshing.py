@@ -61,6 +61,7 @@ class Remesher:
     count: int = 0
     events: list = field(default_factory=list)
     stuck: set = field(default_factory=set)
+    rejected: int = 0
     last: dict = field(default_factory=dict)
 
     def monitor_of(self, sim) -> dict:
@@ -89,9 +90,10 @@ class Remesher:
         live = [msg for kind, msg in crossed.items() if kind not in self.stuck]
         return live[0] if live else None
 
-    def apply(self, sim, reason: str) -> dict:
+    def apply(self, sim, reason: str) -> dict | None:
         """Remesh the current surface and replace the simulation's stepper (module docstring); returns the event:
-        step, t, reason, element counts, energy jump, area/volume errors after the restore, wall time."""
+        step, t, reason, element counts, energy jump, area/volume errors after the restore, wall time. A new mesh
+        whose min angle is below both the old one's and ``min_angle_deg`` is rejected (None; run.log says so)."""
         t0 = time.perf_counter()
         old = sim.stepper
         E0, U0 = sim.diagnostics["E_total"], sim.diagnostics["U_H"]
@@ -103,6 +105,16 @@ class Remesher:
         except RemeshError as exc:
             raise RunFailed(f"step {sim.clock.step}, t={sim.clock.t:.6g}: remesh failed: {exc}") from None
         surface = surface_from(res, {"reference_points": res.points, "reference_triangles": res.triangles})
+        quality, before = monitor(surface, self.minh), self.last or monitor(sim.surface, self.minh)
+        worse = quality["min_angle_deg"] < min(before["min_angle_deg"], self.min_angle_deg)
+        if worse:   # never a mesh worse than the one it replaces (the mesher can fail near a sharp fold)
+            self.stuck |= set(self.crossed(before)) | {"angle"}
+            if self.log is not None:
+                self.log(f"step {sim.clock.step}, t={sim.clock.t:.6g}: remesh ({reason}) rejected: the new mesh's "
+                         f"min angle {quality['min_angle_deg']:.3g} deg is below the old one's "
+                         f"{before['min_angle_deg']:.3g}; the run goes on with the old mesh")
+            self.rejected += 1
+            return None
         new = rebuild_stepper(old, surface)
         info = transfer_state(old, new, patches, res)
         if self.history == "restart":
@@ -134,15 +146,18 @@ class Remesher:
                 "remeshed": int(remeshed)}
 
     def checkpoint_meta(self) -> dict:
-        return {"remeshes": self.count, "remesh_events": self.events, "remesh_stuck": sorted(self.stuck)}
+        return {"remeshes": self.count, "remesh_events": self.events, "remesh_stuck": sorted(self.stuck),
+                "remeshes_rejected": self.rejected}
 
     def restore(self, meta: dict) -> None:
         self.count = int(meta.get("remeshes", 0))
         self.events = list(meta.get("remesh_events", []))
         self.stuck = set(meta.get("remesh_stuck", []))
+        self.rejected = int(meta.get("remeshes_rejected", 0))
 
     def summary_items(self) -> dict:
         jumps = [abs(e["energy_jump"]) for e in self.events]
-        return {"remeshes": self.count, "remesh_max_energy_jump": max(jumps, default=0.0),
+        return {"remeshes": self.count, "remeshes_rejected": self.rejected,
+                "remesh_max_energy_jump": max(jumps, default=0.0),
                 "remesh_wall_s_mean": (sum(e["wall_s"] for e in self.events) / len(self.events)
                                        if self.events else 0.0)}

@@ -336,10 +336,9 @@ class Simulation:
             reason = self.remesher.reason(self)
             if reason:
                 E_before = d["E_total"]
-                self.remesher.apply(self, reason)
+                remeshed = self.remesher.apply(self, reason) is not None
                 d = self.diagnostics
                 self.ledger.shift(d["E_total"] - E_before)    # the energy law holds between remeshes
-                remeshed = True
         self.row = self.record.row(c.step, c.t, dt, d, resid, d["area"] / self.state.A0 - 1.0,
                                    self._monitor(remeshed))
         self.timings = {"step": c.step, "t_assembly": tim.assembly, "t_analysis": tim.analysis,

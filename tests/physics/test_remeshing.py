@@ -57,9 +57,9 @@ def test_a_remesher_that_never_fires_changes_nothing():
 
 def test_forced_remesh_keeps_the_l2_decay_rate():
     """A remesh every 10 steps (10 remeshes, the size maxh everywhere, history transferred): σ within 2 % of the run
-    without. Measured +0.97 % at maxh 0.45, where meshes of the same nominal size differ by about 1 % in σ (a run
-    remeshed once at t = 0 against remeshes every 10 / every 5 steps: −0.3 % / +1.3 %); +0.52 % at maxh 0.3 and
-    +0.21 % at 0.2, where the space error between the two maxh is 0.6 % (validation/remeshing.md (a)). A wrong
+    without. Measured +0.97 % at maxh 0.45 (+0.21 % against a run remeshed once at t = 0: the rest is the
+    difference between two meshes of this size), +0.52 % at maxh 0.3 and +0.21 % at 0.2 (validation/remeshing.md
+    (a)). A wrong
     transfer (V, the history, H) moves σ by far more. The area is restored exactly at each remesh and stays within
     5e-6 of A₀ (the per-step area rule's drift: ≤ 4e-9 on a mesh, up to 1.7e-6 in the first steps on a new one)."""
     s0, _, _ = _mode(0.45, None)
@@ -73,8 +73,8 @@ def test_forced_remesh_keeps_the_l2_decay_rate():
 
 @pytest.mark.slow
 def test_forced_remesh_keeps_the_l2_decay_rate_at_maxh_0_2():
-    """At maxh 0.2 (measured +0.21 %; the issue asks for 0.2 %, which the mesh-to-mesh spread of the space error at
-    this resolution does not resolve: validation/remeshing.md (a))."""
+    """At maxh 0.2: measured +0.21 % against the run without remeshing, +0.15 % against one remeshed once at t = 0
+    (the transfer error of the 10 remeshes; validation/remeshing.md (a))."""
     s0, _, _ = _mode(0.2, None)
     s1, _, _ = _mode(0.2, {**NEVER, "every": 10})
     assert abs(s1 / s0 - 1) < 0.005, (s0, s1)

@@ -45,8 +45,8 @@ class Remesher:
     """When to remesh and how (``[remesh]``): every ``every`` steps (0: only on a threshold), or when the min angle
     falls below ``min_angle_deg``, the size ratio exceeds ``max_size_ratio`` or the curvature resolution exceeds
     ``max_curvature_resolution``. The new mesh has sizes h = clip(``curvature_resolution``/|k|_max, ``minh``,
-    ``maxh``) (``curvature_resolution`` = 0: h = ``maxh`` everywhere, and no curvature threshold). ``history``: "transfer" (the scheme keeps
-    its levels) or "restart" (BDF2 restarts from BDF1)."""
+    ``maxh``) (``curvature_resolution`` = 0: h = ``maxh`` everywhere, and no curvature threshold). ``history``:
+    "transfer" (the scheme keeps its levels) or "restart" (BDF2 restarts from BDF1)."""
 
     maxh: float
     minh: float

@@ -31,6 +31,9 @@ class ContactCheck:
         s = sim.surface
         P = s.vertex_positions()
         h = float(np.median(np.linalg.norm(P[:, [1, 2, 0]] - P, axis=2).max(axis=1)))
+        if not np.isfinite(P).all() or not h > 0:   # a broken state: the loop's finite-values check reports it
+            self.last = float("nan")
+            return None
         rep = surface_contact(s, h, self.fraction, self.rings)
         self.last = rep.min_distance
         if not rep.touching():

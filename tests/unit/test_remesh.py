@@ -70,7 +70,7 @@ def test_closest_points_on_the_curved_elements():
 
 def test_new_mesh_of_the_paper_surface():
     """maxh 0.2: angles ≥ 25°, area and volume within 2e-3 / 1e-3 before the restore, and U_H of the new mesh's own
-    curvature within 1 % of the old one's (the normal-consistent edge midpoints; closest-point midpoints gave +1.2 %)."""
+    curvature within 1 % of the old one's (the normal-consistent edge midpoints; closest-point midpoints gave +1.2 %: validation/remesh_midpoints.py)."""
     s = surfaces.sphere(1.0, 0.2, PAPER)
     P = R.P2Patches(s)
     res = R.remesh(P, 0.2, 0.05, np.inf)

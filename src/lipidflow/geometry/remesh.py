@@ -263,8 +263,8 @@ def normal_midpoints(points: np.ndarray, edges: np.ndarray, normals: np.ndarray)
     c'(0)·n_a = 0 and c'(1)·n_b = 0 summed give s = (b − a)·(n_b − n_a) / (2 n̄·(n_a + n_b)); the midpoint is
     (a + b)/2 + s n̄/2 (on a circle of radius R: the sag L²/8R of a chord L, to O(L⁴)). The closest point on the
     old curved surface instead inherits the kinks of the old C⁰ surface inside the new elements: on the paper
-    surface U_H of the new mesh's own curvature was 21.38 / 20.44 / 20.26 against 20.68 / 20.20 / 20.10 before
-    the remesh (maxh 0.3 / 0.2 / 0.15); with these midpoints 20.71 / 20.08 / 20.10 (docs/remeshing.md)."""
+    surface U_H of the new mesh's own curvature was 21.33 / 20.45 / 20.25 against 20.68 / 20.20 / 20.10 before
+    the remesh (maxh 0.3 / 0.2 / 0.15); with these midpoints 20.77 / 20.06 / 20.12 (docs/remeshing.md)."""
     n = normals / np.linalg.norm(normals, axis=1)[:, None]
     a, b = points[edges[:, 0]], points[edges[:, 1]]
     na, nb = n[edges[:, 0]], n[edges[:, 1]]

@@ -127,7 +127,7 @@ def part_b() -> list[str]:
 
 
 NOTE_B = ("The remeshed runs differ from the reference by a space error: two meshes of the same maxh give U_H's that "
-          "differ by about 1 % at maxh 0.2 (the new mesh's own curvature after one remesh: −0.6 % on the initial "
+          "differ by about 1 % at maxh 0.2 (the new mesh's own curvature after one remesh: −0.7 % on the initial "
           "surface, +1.4 % on the NSH state at step 20), and each remesh moves U_H by that much. They also take more "
           "steps: after a remesh the velocity part of the error estimate is much larger and stays so for the 12 "
           "steps measured (LH, maxh 0.3, remesh at t = 0.033: 6.6e-4 at τ = 2.0e-3 before it, 8.4e-4 at τ = 8.2e-4 "

@@ -24,7 +24,8 @@ import numpy as np
 import ngsolve as ngs
 from scipy.spatial import cKDTree
 
-__all__ = ["surface_from", "reference_surface", "P2Patches", "sampled_triangulation", "curvature_magnitude", "remesh", "set_p2_nodal",
+__all__ = ["surface_from", "reference_surface", "P2Patches", "sampled_triangulation", "curvature_magnitude", "remesh",
+           "set_p2_nodal", "mesh_edges",
            "element_points", "RemeshError", "LAGRANGE_NODES"]
 
 #: reference coordinates of the six Lagrange nodes of a P2 triangle: corners, then edge midpoints
@@ -182,13 +183,13 @@ def sampled_triangulation(patches: P2Patches):
     return pts, orient_triangulation(pts, tris, name="sampled surface")
 
 
-def curvature_magnitude(surface) -> np.ndarray:
+def curvature_magnitude(surface, N: ngs.GridFunction | None = None) -> np.ndarray:
     """|k|_max of every element: the largest |principal curvature| over its six nodes, from II_h = −P∇_C N P with N
     the P2 interpolant of ν (continuous: the Weingarten map of the element maps jumps across the edges, and its
-    element-scale noise read as curvature after a remesh)."""
+    element-scale noise read as curvature after a remesh). ``N``: that interpolant, if it is at hand."""
     from ..discretization.surface_ops import G
 
-    N = P2Patches.smooth_normal_of(surface)
+    N = P2Patches.smooth_normal_of(surface) if N is None else N
     P = surface.projection
     II = _lagrange_values(surface, -(P * G(N) * P), 9).reshape(-1, 6, 3, 3)
     sym = 0.5 * (II + np.swapaxes(II, -1, -2))
@@ -198,12 +199,14 @@ def curvature_magnitude(surface) -> np.ndarray:
 @dataclass
 class RemeshResult:
     """The new flat reference triangulation (vertices on the old P2 surface), its edges' projected midpoints and
-    the closest points (element, reference coordinates) on the old surface of its vertices and of its midpoints."""
+    the closest points (element, reference coordinates) on the old surface of its vertices and of its midpoints;
+    ``edges`` the vertex pairs of the mesh's edges in its numbering."""
 
     points: np.ndarray
     triangles: np.ndarray
     vertex_source: tuple[np.ndarray, np.ndarray]
     mesh: ngs.Mesh
+    edges: np.ndarray
     midpoints: np.ndarray
     midpoint_source: tuple[np.ndarray, np.ndarray]
     max_projection_distance: float
@@ -223,7 +226,8 @@ def remesh(patches: P2Patches, maxh: float, minh: float, curvature_factor: float
     from .triangulation import SurfaceFileError, orient_triangulation
 
     pts, tris = sampled_triangulation(patches)
-    kmax = curvature_magnitude(patches.surface)
+    N = patches.smooth_normal()
+    kmax = curvature_magnitude(patches.surface, N)
     h = np.clip(curvature_factor / np.maximum(kmax, 1e-12), minh, maxh)
     # the local sizes at the sample points, as a netgen mesh-size file (mp.RestrictH was not followed by the STL
     # mesher: edges of 0.25 where 0.12 was asked, against 0.15 from the file)
@@ -248,11 +252,10 @@ def remesh(patches: P2Patches, maxh: float, minh: float, curvature_factor: float
         raise RemeshError(str(exc)) from None
     ve, vref, vx, vd = patches.project(new_pts)
     mesh = ngsolve_surface_mesh(vx, new_tris)
-    ev = np.array([[v.nr for v in e.vertices] for e in mesh.edges], dtype=np.int64)
+    ev = mesh_edges(mesh)
     me, mref, mx, md = patches.project(0.5 * (vx[ev[:, 0]] + vx[ev[:, 1]]))
-    normals = patches.evaluate(patches.smooth_normal(), ve, vref)
-    mid = normal_midpoints(vx, ev, normals)
-    return RemeshResult(vx, new_tris, (ve, vref), mesh, mid, (me, mref), float(max(vd.max(), 0.0)))
+    mid = normal_midpoints(vx, ev, patches.evaluate(N, ve, vref))
+    return RemeshResult(vx, new_tris, (ve, vref), mesh, ev, mid, (me, mref), float(max(vd.max(), 0.0)))
 
 
 def normal_midpoints(points: np.ndarray, edges: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -274,23 +277,33 @@ def normal_midpoints(points: np.ndarray, edges: np.ndarray, normals: np.ndarray)
     return 0.5 * (a + b) + 0.5 * s[:, None] * nbar
 
 
-def set_p2_nodal(gf: ngs.GridFunction, vertex_values: np.ndarray, midpoint_values: np.ndarray) -> None:
-    """Set an H1/VectorH1 order-2 GridFunction from its values at the vertices (nv, dim) and at the edge midpoints
-    (n_edges, dim) in the mesh's numbering (the P2 nodal interpolant: its DOFs are hierarchical — vertex values,
-    then edge-bubble coefficients)."""
+def mesh_edges(mesh: ngs.Mesh) -> np.ndarray:
+    """The two vertex numbers of every edge, in the mesh's edge numbering: (n_edges, 2)."""
+    return np.array([[v.nr for v in e.vertices] for e in mesh.edges], dtype=np.int64)
+
+
+def set_p2_nodal(gf: ngs.GridFunction, vertex_values: np.ndarray, midpoint_values: np.ndarray | None = None,
+                 edges: np.ndarray | None = None) -> None:
+    """Set an H1/VectorH1 GridFunction of order 2 from its values at the vertices (nv, dim) and at the edge
+    midpoints (n_edges, dim) in the mesh's numbering (the P2 nodal interpolant: its DOFs are hierarchical — vertex
+    values, then edge-bubble coefficients); of order 1 from the vertex values alone. ``edges``: of
+    :func:`mesh_edges`, if at hand."""
     mesh, fes = gf.space.mesh, gf.space
     dim = gf.dim
     nv, ned = mesh.nv, len(mesh.edges)
     nscalar = fes.ndof // dim
-    if nscalar != nv + ned:
-        raise ValueError(f"set_p2_nodal needs an order-2 H1 space without other DOFs (ndof {fes.ndof})")
-    ev = np.array([[v.nr for v in e.vertices] for e in mesh.edges], dtype=np.int64)
+    if nscalar not in (nv, nv + ned):
+        raise ValueError(f"set_p2_nodal needs an H1 space of order 1 or 2 without other DOFs (ndof {fes.ndof})")
     vv = np.asarray(vertex_values, dtype=float).reshape(nv, dim)
-    mv = np.asarray(midpoint_values, dtype=float).reshape(ned, dim)
-    bubble = (mv - 0.5 * (vv[ev[:, 0]] + vv[ev[:, 1]])) / _EDGE_BUBBLE_AT_MIDPOINT
     vec = gf.vec.FV().NumPy()
     for c in range(dim):
         vec[c * nscalar: c * nscalar + nv] = vv[:, c]
+    if nscalar == nv:
+        return
+    ev = mesh_edges(mesh) if edges is None else edges
+    mv = np.asarray(midpoint_values, dtype=float).reshape(ned, dim)
+    bubble = (mv - 0.5 * (vv[ev[:, 0]] + vv[ev[:, 1]])) / _EDGE_BUBBLE_AT_MIDPOINT
+    for c in range(dim):
         vec[c * nscalar + nv: (c + 1) * nscalar] = bubble[:, c]
 
 
@@ -303,9 +316,9 @@ def surface_from(result: RemeshResult, meta: dict | None = None):
     mesh = result.mesh
     mesh.UnsetDeformation()
     disp = ngs.GridFunction(vector_p2(mesh), "displacement")
-    ev = np.array([[v.nr for v in e.vertices] for e in mesh.edges], dtype=np.int64)
+    ev = result.edges
     flat_mid = 0.5 * (result.points[ev[:, 0]] + result.points[ev[:, 1]])
-    set_p2_nodal(disp, np.zeros_like(result.points), result.midpoints - flat_mid)
+    set_p2_nodal(disp, np.zeros_like(result.points), result.midpoints - flat_mid, ev)
     mesh.SetDeformation(disp)
     surf = Surface(mesh, disp, 1.0, "remeshed", dict(meta or {}))
     if surf.volume() < 0:

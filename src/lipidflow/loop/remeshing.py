@@ -65,6 +65,7 @@ class Remesher:
     last: dict = field(default_factory=dict)
 
     def monitor_of(self, sim) -> dict:
+        """The monitor's values on the simulation's current surface."""
         return monitor(sim.surface, self.minh)
 
     def crossed(self, m: dict) -> dict[str, str]:
@@ -82,7 +83,7 @@ class Remesher:
         """Why to remesh after the step just accepted (None: not now); sets ``last`` to the monitor's values.
         A threshold that the last new mesh did not meet is not acted on again until it is met (no remesh per
         step when the mesher cannot deliver what is asked; run.log says so)."""
-        self.last = monitor(sim.surface, self.minh)
+        self.last = self.monitor_of(sim)
         if self.every and sim.clock.step % self.every == 0:
             return f"every {self.every} steps"
         crossed = self.crossed(self.last)
@@ -105,7 +106,7 @@ class Remesher:
         except RemeshError as exc:
             raise RunFailed(f"step {sim.clock.step}, t={sim.clock.t:.6g}: remesh failed: {exc}") from None
         surface = surface_from(res, {"reference_points": res.points, "reference_triangles": res.triangles})
-        quality, before = monitor(surface, self.minh), self.last or monitor(sim.surface, self.minh)
+        quality, before = monitor(surface, self.minh), self.last or self.monitor_of(sim)
         worse = quality["min_angle_deg"] < min(before["min_angle_deg"], self.min_angle_deg)
         if worse:   # never a mesh worse than the one it replaces (the mesher can fail near a sharp fold)
             self.stuck |= set(self.crossed(before)) | {"angle"}
@@ -128,7 +129,7 @@ class Remesher:
                  "energy_jump": E1 - E0, "U_H_jump": U1 - U0, **info,
                  "projection_distance": res.max_projection_distance, "wall_s": time.perf_counter() - t0}
         self.events.append(event)
-        self.last = monitor(sim.surface, self.minh)
+        self.last = self.monitor_of(sim)
         still = self.crossed(self.last)
         if still and self.log is not None:
             self.log(f"step {event['step']}: the new mesh still crosses {', '.join(still.values())}; not acted on "

@@ -45,16 +45,8 @@ def rebuild_stepper(old: ALEStepper, surface) -> ALEStepper:
 
 def _carry(patches: P2Patches, res: RemeshResult, src, dst: ngs.GridFunction) -> None:
     """dst ← the nodal interpolant of the old field ``src`` (GridFunction or CF on the old mesh) on the new mesh."""
-    vals_v = patches.evaluate(src, *res.vertex_source)
-    order = dst.space.globalorder
-    if order == 1:
-        n = dst.space.mesh.nv
-        vec = dst.vec.FV().NumPy()
-        nscalar = dst.space.ndof // dst.dim
-        for c in range(dst.dim):
-            vec[c * nscalar: c * nscalar + n] = vals_v[:, c]
-        return
-    set_p2_nodal(dst, vals_v, patches.evaluate(src, *res.midpoint_source))
+    mid = patches.evaluate(src, *res.midpoint_source) if dst.space.globalorder == 2 else None
+    set_p2_nodal(dst, patches.evaluate(src, *res.vertex_source), mid, res.edges)
 
 
 #: below this |sin| of the angle between the area and volume rows of the 2×2 system, the surface is too near a
